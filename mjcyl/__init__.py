@@ -1,0 +1,14 @@
+"""mjcyl: control of a rolling elliptical cylinder under a limited torque (MuJoCo + analytic)."""
+
+import gymnasium
+
+from mjcyl.model import ContactOptions, Physics, load_model, load_spec, model_path
+from mjcyl.tasks import TASKS
+
+__version__ = "0.1.0"
+ENV_ID = "mjcyl/EllipticCylinder-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="mjcyl.env:EllipticCylinderEnv")
+
+__all__ = ["ENV_ID", "TASKS", "ContactOptions", "Physics", "load_model", "load_spec", "model_path"]

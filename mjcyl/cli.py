@@ -1,0 +1,70 @@
+"""The `mjcyl` command line."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+import numpy as np
+
+
+def _demo(args: argparse.Namespace) -> int:
+    """Roll both backends side by side under the same energy-pumping torque, printing their states."""
+    import gymnasium as gym
+
+    import mjcyl
+
+    envs = {name: gym.make(mjcyl.ENV_ID, task=args.task, backend=name).unwrapped for name in ("analytic", "mujoco")}
+    obs = {name: env.reset(seed=0)[0] for name, env in envs.items()}
+    print(
+        f"task {args.task}: theta0 {envs['mujoco'].theta0:.4f} -> theta_ref {envs['mujoco'].theta_ref:.4f} rad, "
+        f"tau_max {envs['mujoco'].tau_max:g} N m"
+    )
+    cylinder = envs["mujoco"].cylinder
+    target = cylinder.potential_energy(envs["mujoco"].theta_ref)
+    print("torque: +-tau_max along omega while the energy E is below V(theta_ref), then 0 (coast)")
+    print(
+        f"{'t [s]':>6} {'theta analytic':>15} {'theta mujoco':>13} {'diff [rad]':>11} {'omega [rad/s]':>14} "
+        f"{'x [mm]':>8} {'z [mm]':>7} {'slip [um]':>10}"
+    )
+    worst = 0.0
+    for step in range(1, round(args.seconds / 0.01) + 1):
+        for name, env in envs.items():
+            theta, omega = float(obs[name][0]), float(obs[name][1])
+            pumping = cylinder.energy(theta, omega) < target
+            action = (2 if omega >= 0 else 0) if pumping else 1
+            obs[name], _, _, _, info = env.step(action)
+            if name == "mujoco":
+                mj = info
+        diff = float(obs["mujoco"][0]) - float(obs["analytic"][0])
+        worst = max(worst, abs(diff))
+        if step % 20 == 0:
+            print(
+                f"{mj['time']:6.2f} {obs['analytic'][0]:15.4f} {obs['mujoco'][0]:13.4f} {diff:11.2e} "
+                f"{mj['omega']:14.3f} {1e3 * mj['x']:8.2f} {1e3 * mj['z']:7.3f} {1e6 * mj['slip']:10.2f}"
+            )
+    print(
+        f"max |theta_mujoco - theta_analytic| over {args.seconds:g} s: {worst:.2e} rad "
+        "(the loop is closed on each backend's own state, so the two drift apart once they disagree)"
+    )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="roll both backends side by side and print their states")
+    demo.add_argument("--task", default="h2v", choices=["v2v", "h2v", "h2h", "v2h"])
+    demo.add_argument("--seconds", type=float, default=3.0, help="simulated time (default 3 s)")
+    args = parser.parse_args(argv)
+    if args.command == "demo":
+        if not (math.isfinite(args.seconds) and args.seconds > 0):
+            parser.error("--seconds must be > 0")
+        return _demo(args)
+    return 1
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=4)
+    sys.exit(main())

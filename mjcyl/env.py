@@ -1,0 +1,202 @@
+"""The Gymnasium environment over both backends."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from analytic import EllipticCylinder
+from mjcyl import rewards
+from mjcyl.backends import AnalyticBackend, MujocoBackend
+from mjcyl.model import check_parameters
+from mjcyl.tasks import get_task
+
+CONTROL_DT = 0.01  # s: the controller acts at 100 Hz (paper, Section 5)
+ANALYTIC_SUBSTEPS = 10  # RK4 steps per control period: 1 kHz physics, as the paper samples
+EPISODE_STEPS = 2048  # control steps per episode (20.48 s), as the paper trains
+OMEGA_LIMIT = 1e3  # rad/s: far beyond anything ±1e-3 N m can reach here; past it we call the state diverged
+BACKENDS = ("mujoco", "analytic")
+ACTION_TYPES = ("discrete", "continuous")
+
+
+class EllipticCylinderEnv(gym.Env):
+    """An elliptical cylinder rolling on a plane under a torque limited to ±τ_max.
+
+    ## Description
+    The system of Marczewski et al., "Reinforcement Learning for Elliptical Cylinder Motion
+    Control Tasks": a solid elliptical cylinder (mass m, semi-axes a ≥ b) rolls without slip on a
+    level plane, driven by a torque about its axis. With τ_max = 1e-3 N m the torque cannot lift
+    the default cylinder (m 20 g, a 34 mm, b 26 mm) over its potential barrier directly: it must
+    swing. Two backends simulate it: `"analytic"` integrates the Linden equation
+    J(θ) θ̈ = τ − τ_p(θ) − τ_f(θ, θ̇) (RK4, 1 ms substeps); `"mujoco"` steps an ellipsoid–plane
+    contact model (models/ellipse.xml). θ = 0 rests on the semi-minor axis (stable), θ = π/2
+    stands on the semi-major axis (unstable); positive torque increases θ and rolls towards +x.
+
+    ## Action Space
+    `action_type="discrete"` (the paper's): `Discrete(3)`, 0 → −τ_max, 1 → 0, 2 → +τ_max.
+    `action_type="continuous"`: `Box([-τ_max], [τ_max])` in N m, saturated at ±τ_max.
+    The torque is held for one control step of 10 ms (ten 1 ms physics steps on the analytic
+    backend; MuJoCo's timestep is set in the model).
+
+    ## Observation Space
+    `Box(-3.4e38, 3.4e38, (3,), float32)` (unbounded in effect):
+    [θ (rad, unwrapped: not wrapped to ±π), θ̇ (rad/s), θ_ref (rad)].
+
+    ## Rewards
+    `reward="normalized"` (paper eq. 2): 2 if |θ − θ_ref| < 0.001 and |θ̇| < 0.001; 1 if
+    |θ − θ_ref| < 0.02; else −[(π (θ − θ_ref)/(θ_ref − θ0))² + 0.025 θ̇² + 4000 τ²], with θ0
+    the task's start angle. `reward="basic"` (eq. 1): 2 if |e| < 0.01 and |θ̇| < 1; 1 if |e| < 0.05;
+    else −(e² + 0.1 θ̇² + 0.001 τ²). `info` holds each term: reward_bonus, reward_angle,
+    reward_velocity, reward_torque.
+
+    ## Starting State
+    The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
+    `reset(options={"theta0": ..., "omega0": ...})`. Deterministic: the seed does not move it.
+
+    ## Episode End
+    Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state, or
+    |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
+
+    ## Info
+    theta, omega (float64), tau (N m applied), x, z (center in m: x the horizontal travel since
+    reset, z the height above the plane), time (s), diverged, the reward terms, and for MuJoCo
+    `penetration` (m) and `slip` (m: x minus the rolled distance ∫h dθ since reset).
+
+    ## Arguments
+    task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), mass (kg), a, b (m),
+    tau_max (N m), reward ("normalized" | "basic"), action_type ("discrete" | "continuous"),
+    render_mode (None; rendering comes later), theta0 and theta_ref (rad; override the task's),
+    episode_steps (2048).
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": [], "render_fps": round(1 / CONTROL_DT)}
+
+    def __init__(
+        self,
+        task: str = "h2v",
+        backend: str = "mujoco",
+        mass: float = 0.020,
+        a: float = 0.034,
+        b: float = 0.026,
+        tau_max: float = 1e-3,
+        reward: str = "normalized",
+        action_type: str = "discrete",
+        render_mode: str | None = None,
+        theta0: float | None = None,
+        theta_ref: float | None = None,
+        episode_steps: int = EPISODE_STEPS,
+    ) -> None:
+        spec = get_task(task)
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+        if reward not in rewards.REWARDS:
+            raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported yet; valid: [None]")
+        check_parameters(mass=mass, a=a, b=b, tau_max=tau_max)
+        if not (isinstance(episode_steps, int) and episode_steps > 0):
+            raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
+        self.theta0 = _finite("theta0", spec.theta0 if theta0 is None else theta0)
+        self.theta_ref = _finite("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
+        if reward == "normalized" and self.theta_ref == self.theta0:
+            raise ValueError("reward 'normalized' divides by theta_ref - theta0: they must differ")
+
+        self.task, self.reward_name, self.action_type = task, reward, action_type
+        self.render_mode = render_mode
+        self.episode_steps = episode_steps
+        self.cylinder = EllipticCylinder(mass, a, b)
+        if backend == "mujoco":
+            self.backend = MujocoBackend(self.cylinder, tau_max, CONTROL_DT)
+        else:
+            self.backend = AnalyticBackend(self.cylinder, tau_max, CONTROL_DT, ANALYTIC_SUBSTEPS)
+        self.tau_max = self.backend.tau_max
+        self._reward = rewards.REWARDS[reward]
+
+        if action_type == "discrete":
+            self.action_space = gym.spaces.Discrete(3)
+        else:
+            self.action_space = gym.spaces.Box(-self.tau_max, self.tau_max, shape=(1,), dtype=np.float32)
+        big = np.finfo(np.float32).max  # unbounded in effect; finite so checkers accept it
+        self.observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
+        self._steps = 0
+        self._diverged = False
+        self._obs = self._observation()
+
+    # -- Gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"theta0", "omega0"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; valid: ['theta0', 'omega0']")
+        theta = _finite("theta0", options.get("theta0", self.theta0))
+        omega = _finite("omega0", options.get("omega0", 0.0))
+        self.backend.reset(theta, omega)
+        self._steps = 0
+        self._diverged = False
+        self._obs = self._observation()
+        return self._obs.copy(), self._info(0.0)
+
+    def step(self, action):
+        if self._diverged:
+            raise RuntimeError("the episode diverged; call reset() before step()")
+        tau = self.torque(action)
+        self.backend.step(tau)
+        self._steps += 1
+        truncated = self._steps >= self.episode_steps
+        if self.backend.diverged():
+            self._diverged = True
+            info = self._info(tau)
+            info["diverged"] = True
+            return self._obs.copy(), 0.0, False, True, info
+        self._obs = self._observation()
+        theta, omega = self.backend.theta, self.backend.omega
+        reward, terms = self._reward(theta, omega, tau, self.theta_ref, self.theta0)
+        if abs(omega) > OMEGA_LIMIT:
+            self._diverged = truncated = True
+        info = self._info(tau)
+        info.update(terms)
+        return self._obs.copy(), float(reward), False, truncated, info
+
+    # -- helpers -----------------------------------------------------------------------------
+    def torque(self, action) -> float:
+        """Map an action to the applied torque [N m]: the one place where saturation happens."""
+        if self.action_type == "discrete":
+            if isinstance(action, np.ndarray) and action.size == 1:
+                action = action.reshape(()).item()
+            if not (isinstance(action, int | np.integer) and 0 <= action <= 2):
+                raise ValueError(f"invalid action {action!r}: expected 0 (-tau_max), 1 (0) or 2 (+tau_max)")
+            return (int(action) - 1) * self.tau_max
+        value = np.asarray(action, dtype=np.float64).reshape(-1)
+        if value.shape != (1,) or not np.isfinite(value[0]):
+            raise ValueError(f"invalid action {action!r}: expected one finite torque in N m")
+        return float(np.clip(value[0], -self.tau_max, self.tau_max))
+
+    def _observation(self) -> np.ndarray:
+        return np.array([self.backend.theta, self.backend.omega, self.theta_ref], dtype=np.float32)
+
+    def _info(self, tau: float) -> dict:
+        b = self.backend
+        info = {
+            "theta": b.theta,
+            "omega": b.omega,
+            "tau": tau,
+            "x": b.x,
+            "z": b.z,
+            "time": b.time,
+            "diverged": self._diverged,
+        }
+        if not self._diverged:
+            info.update(b.diagnostics())
+        return info
+
+
+def _finite(name: str, value) -> float:
+    if not isinstance(value, int | float | np.number) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number (rad or rad/s), got {value!r}")
+    return float(value)

@@ -1,0 +1,55 @@
+"""Control steps per second of the environment, per backend (single env, random actions).
+
+    python scripts/bench_env.py [--steps 20000]
+
+Times `env.step` through gymnasium.make (its wrappers included) and through `env.unwrapped`,
+and MuJoCo's bare `mj_step` loop for the same simulated time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import mjcyl
+
+
+def rate(step, n: int) -> float:
+    t0 = time.perf_counter()
+    for k in range(n):
+        step(k)
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20000)
+    args = parser.parse_args()
+    actions = np.random.default_rng(0).integers(0, 3, args.steps)
+    print(f"{'backend':10} {'wrapped steps/s':>16} {'unwrapped steps/s':>18} {'physics dt':>11}")
+    for backend in ("analytic", "mujoco"):
+        env = gym.make(mjcyl.ENV_ID, task="h2v", backend=backend)
+        results = []
+        for target in (env, env.unwrapped):
+            target.reset(seed=0)
+
+            def step(k, target=target):
+                if target.step(int(actions[k]))[3]:
+                    target.reset()
+
+            results.append(rate(step, args.steps))
+        dt = env.unwrapped.backend.physics.model.opt.timestep if backend == "mujoco" else 0.001
+        print(f"{backend:10} {results[0]:16.0f} {results[1]:18.0f} {dt:11.0e}")
+    physics = mjcyl.Physics(mjcyl.load_model())
+    n = round(0.01 / physics.model.opt.timestep)
+    physics.set_state(0.3, 0.0, 0.0, 0.0268, 0.0, 0.0)
+    bare = rate(lambda k: mujoco.mj_step(physics.model, physics.data, nstep=n), args.steps)
+    print(f"bare mj_step(nstep={n}): {bare:.0f} control steps/s ({1e6 / bare / n:.2f} us per mj_step)")
+
+
+if __name__ == "__main__":
+    main()
