@@ -3,7 +3,7 @@
 For each cylinder (m, a, b) and MuJoCo option set it measures, against a DOP853 solution of the
 paper's equation (rtol 1e-12, torque held per 10 ms):
   rock    max |Δθ| over 1 s of free rocking from 0.1 … 1.2 rad
-  torque  max |Δθ| over 1 s under a constant ±τ_max
+  torque  max |Δθ| over 1 s under a constant ±τ_max (until θ̇ passes 0.6 × the hop speed)
   bang    max |Δθ| over 1 s of random bang-bang from rest at 0 (0.3 s from near upright)
   slip    max |x − ∫h dθ| over those runs;  dz  max |z − h(θ)|
   f0, fπ  small-oscillation frequency about θ = 0 and π vs √(V''/J)
@@ -46,6 +46,23 @@ LIMITS = {
     "hold": 1e-2,
     "drift": 1e-2,
 }
+
+
+def hop_speed(cyl: EllipticCylinder) -> float:
+    """√(g a/(a² − b²)): rolling over the top faster than this, the normal force m (g + h''θ̇²)
+    vanishes and the real body hops, which the no-slip model cannot describe."""
+    return math.sqrt(cyl.g * cyl.a / (cyl.a**2 - cyl.b**2)) if cyl.a > cyl.b else math.inf
+
+
+def valid_torques(cyl: EllipticCylinder, theta0: float, torques) -> np.ndarray:
+    """The torques up to the step where the reference speed passes 0.6 × the hop speed."""
+    y = np.array([theta0, 0.0, 0.0])
+    for k, tau in enumerate(torques):
+        sol = solve_ivp(lambda _t, s, tau=tau: cyl._rates(s[0], s[1], tau), (0, DT), y, method="DOP853", rtol=1e-10)
+        y = sol.y[:, -1]
+        if abs(y[1]) > 0.6 * hop_speed(cyl):
+            return np.asarray(torques[:k])
+    return np.asarray(torques)
 
 
 def reference(cyl: EllipticCylinder, theta0: float, torques) -> np.ndarray:
@@ -121,11 +138,12 @@ def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quic
         got, s, z = run(be, theta0, np.zeros(n1))
         row.rock = max(row.rock, np.abs(got - reference(cyl, theta0, np.zeros(n1))).max())
         slip, dz = max(slip, s), max(dz, z)
-    # (rolling over the top under a held torque reaches ω ≈ 26 rad/s, where the real body hops:
-    # N = m (g + h'' ω²) < 0 at θ = π/2; the no-slip model does not apply there)
+    # (a held torque can roll the body over the top ever faster, until it hops: see hop_speed;
+    # so each run is compared up to 1 s or until the reference passes 0.6 × that speed)
     for theta0, tau in ((0.0, 1e-3), (0.0, -1e-3), (math.pi, 1e-3)):
-        got, s, z = run(be, theta0, np.full(n1, tau))
-        row.torque = max(row.torque, np.abs(got - reference(cyl, theta0, np.full(n1, tau))).max())
+        torques = valid_torques(cyl, theta0, np.full(n1, tau))
+        got, s, z = run(be, theta0, torques)
+        row.torque = max(row.torque, np.abs(got - reference(cyl, theta0, torques)).max())
         slip, dz = max(slip, s), max(dz, z)
     rng = np.random.default_rng(0)
     for theta0, n in ((0.0, n1), (0.0, n1), (math.pi / 2 - 0.01, 30), (math.pi / 2 + 0.01, 30)):

@@ -40,6 +40,12 @@ def rolled(theta0, theta1, a=0.034, b=0.026):
     return quad(lambda t: height(t, a, b), theta0, theta1, epsabs=1e-15, epsrel=1e-13, limit=200)[0]
 
 
+def hop_speed(a=0.034, b=0.026):
+    """√(g a/(a² − b²)): over the top (θ = π/2, where h' = 0 and h'' = −(a² − b²)/a) faster than
+    this, the normal force m (g + h'' θ̇²) is negative: a real body hops, the no-slip model fails."""
+    return np.sqrt(G * a / (a**2 - b**2))
+
+
 def small_oscillation_frequency(theta_eq, m=0.020, a=0.034, b=0.026):
     """Closed form √(V''/J) at a stable equilibrium (θ = 0 or π: semi-minor axis down)."""
     v2 = m * G * (a**2 - b**2) / b  # V'' = m g (a² − b²)/b there

@@ -28,8 +28,12 @@ def rollout(backend, theta0, torques):
 
 
 def check_against_reference(backend, theta0, torques, tol=1e-3):
-    got = rollout(backend, theta0, torques)
     want = ref.solve(theta0, 0.0, torques)
+    # compare only where the rolling model applies: well below the speed at which the body hops
+    valid = np.cumprod(np.abs(want[:, 1]) < 0.6 * ref.hop_speed()).astype(bool)
+    assert valid.sum() >= 30
+    torques, want = torques[valid], want[valid]
+    got = rollout(backend, theta0, torques)
     assert np.abs(got[:, 0] - want[:, 0]).max() < tol
     # slip: x against the rolled distance of MuJoCo's own angle, by quadrature
     rolled = np.array([ref.rolled(theta0, th) for th in got[:, 0]])
