@@ -6,8 +6,6 @@ import argparse
 import math
 import sys
 
-import numpy as np
-
 
 def _demo(args: argparse.Namespace) -> int:
     """Roll both backends side by side under the same energy-pumping torque, printing their states."""
@@ -66,5 +64,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    np.set_printoptions(precision=4)
     sys.exit(main())
