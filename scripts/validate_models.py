@@ -54,26 +54,15 @@ def hop_speed(cyl: EllipticCylinder) -> float:
     return math.sqrt(cyl.g * cyl.a / (cyl.a**2 - cyl.b**2)) if cyl.a > cyl.b else math.inf
 
 
-def valid_torques(cyl: EllipticCylinder, theta0: float, torques) -> np.ndarray:
-    """The torques up to the step where the reference speed passes 0.6 × the hop speed."""
-    y = np.array([theta0, 0.0, 0.0])
-    for k, tau in enumerate(torques):
-        sol = solve_ivp(lambda _t, s, tau=tau: cyl._rates(s[0], s[1], tau), (0, DT), y, method="DOP853", rtol=1e-10)
-        y = sol.y[:, -1]
-        if abs(y[1]) > 0.6 * hop_speed(cyl):
-            return np.asarray(torques[:k])
-    return np.asarray(torques)
-
-
 def reference(cyl: EllipticCylinder, theta0: float, torques) -> np.ndarray:
-    """θ after each control step, DOP853 at rtol 1e-12 (the paper's equation, held torque)."""
+    """[θ, θ̇] after each control step, DOP853 at rtol 1e-12 (the paper's equation, held torque)."""
     y, out = np.array([theta0, 0.0, 0.0]), []
     for tau in torques:
         sol = solve_ivp(
             lambda _t, s, tau=tau: cyl._rates(s[0], s[1], tau), (0, DT), y, method="DOP853", rtol=1e-12, atol=1e-14
         )
         y = sol.y[:, -1]
-        out.append(y[0])
+        out.append(y[:2])
     return np.array(out)
 
 
@@ -136,20 +125,21 @@ def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quic
     # free rocking, constant torque, random bang-bang
     for theta0 in (0.1, 0.4, 0.8, 1.2) if not quick else (0.4, 1.2):
         got, s, z = run(be, theta0, np.zeros(n1))
-        row.rock = max(row.rock, np.abs(got - reference(cyl, theta0, np.zeros(n1))).max())
+        row.rock = max(row.rock, np.abs(got - reference(cyl, theta0, np.zeros(n1))[:, 0]).max())
         slip, dz = max(slip, s), max(dz, z)
     # (a held torque can roll the body over the top ever faster, until it hops: see hop_speed;
     # so each run is compared up to 1 s or until the reference passes 0.6 × that speed)
     for theta0, tau in ((0.0, 1e-3), (0.0, -1e-3), (math.pi, 1e-3)):
-        torques = valid_torques(cyl, theta0, np.full(n1, tau))
-        got, s, z = run(be, theta0, torques)
-        row.torque = max(row.torque, np.abs(got - reference(cyl, theta0, torques)).max())
+        want = reference(cyl, theta0, np.full(n1, tau))
+        n = int(np.cumprod(np.abs(want[:, 1]) < 0.6 * hop_speed(cyl)).sum())
+        got, s, z = run(be, theta0, np.full(n, tau))
+        row.torque = max(row.torque, np.abs(got - want[:n, 0]).max())
         slip, dz = max(slip, s), max(dz, z)
     rng = np.random.default_rng(0)
     for theta0, n in ((0.0, n1), (0.0, n1), (math.pi / 2 - 0.01, 30), (math.pi / 2 + 0.01, 30)):
         torques = rng.choice([-1e-3, 0.0, 1e-3], n)
         got, s, z = run(be, theta0, torques)
-        row.bang = max(row.bang, np.abs(got - reference(cyl, theta0, torques)).max())
+        row.bang = max(row.bang, np.abs(got - reference(cyl, theta0, torques)[:, 0]).max())
         slip, dz = max(slip, s), max(dz, z)
     row.slip, row.dz = slip, dz
     # small-oscillation frequency vs the closed form √(V''/J)
