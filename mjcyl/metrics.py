@@ -1,0 +1,53 @@
+"""The paper's episode metrics (Section 5.3, eq. 11-12) and step-response figures.
+
+A trajectory is sampled at the control rate: θ(nΔt) for n = 0 … N (the start state and the state
+after each of the N steps) and the torque τ(n) held over [nΔt, (n+1)Δt) for n = 0 … N−1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SETTLE_BAND = 0.02  # rad: |e| within this counts as settled (the paper's normalized-reward band)
+ERROR_BAND_WINDOW = 5.0  # s: the error band is max |e| over the last this many seconds
+METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches")
+
+
+def episode_metrics(theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0: float, dt: float) -> dict:
+    """ISE, ITSE, settling time, error band, overshoot, control effort and torque switches.
+
+    theta: N+1 angles θ(nΔt) [rad], unwrapped; tau: N torques [N m]; dt: the control period [s].
+    e(n) = θ(nΔt) − θ_ref, t(n) = nΔt.
+    - ise = Σ e² Δt [rad² s]; itse = Σ t e² Δt [rad² s²] (paper eq. 11-12, n = 0 … N).
+    - settling_time [s]: the first t(n) from which |e| ≤ 0.02 rad to the end; None if the last
+      sample is outside the band.
+    - error_band [rad]: max |e| over the samples with t ≥ t(N) − 5 s.
+    - overshoot [rad]: how far θ went past θ_ref in the direction from θ0 to θ_ref (≥ 0).
+    - effort = Σ |τ| Δt [N m s]; switches: how often sign(τ) changes between consecutive steps.
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    tau = np.asarray(tau, dtype=np.float64)
+    if theta.ndim != 1 or tau.shape != (theta.size - 1,):
+        raise ValueError(f"need N+1 angles and N torques, got {theta.shape} and {tau.shape}")
+    e = theta - theta_ref
+    t = dt * np.arange(theta.size)
+    outside = np.flatnonzero(np.abs(e) > SETTLE_BAND)
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == theta.size - 1:
+        settling = None
+    else:
+        settling = float(t[outside[-1] + 1])
+    direction = math.copysign(1.0, theta_ref - theta0) if theta_ref != theta0 else 0.0
+    sign = np.sign(tau)
+    return {
+        "ise": float(np.sum(e * e) * dt),
+        "itse": float(np.sum(t * e * e) * dt),
+        "settling_time": settling,
+        "error_band": float(np.max(np.abs(e[t >= t[-1] - ERROR_BAND_WINDOW - 1e-9 * dt]))),
+        "overshoot": float(max(0.0, np.max(direction * e))),
+        "effort": float(np.sum(np.abs(tau)) * dt),
+        "switches": int(np.count_nonzero(sign[1:] != sign[:-1])),
+    }
