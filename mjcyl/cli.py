@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -49,18 +50,84 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from mjcyl import plots
+    from mjcyl.evaluate import evaluate, table
+
+    result, traj = evaluate(
+        args.controller,
+        task=args.task,
+        backend=args.backend,
+        mass=args.mass,
+        a=args.a,
+        b=args.b,
+        tau_max=args.tau_max,
+        policy=args.policy,
+        action_type=args.action_type,
+    )
+    if args.plot:
+        title = f"{args.controller.upper()} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
+        stem = f"{args.task}-{args.controller}-{args.backend}"
+        result["plots"] = [
+            str(plots.response(traj, Path(args.plot) / f"{stem}-response.png", title)),
+            str(plots.phase(traj, Path(args.plot) / f"{stem}-phase.png", title)),
+        ]
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(table(result))
+        for path in result.get("plots", []):
+            print(f"wrote {path}")
+    return 0
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
+    from mjcyl.tasks import TASKS
+
     parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="roll both backends side by side and print their states")
-    demo.add_argument("--task", default="h2v", choices=["v2v", "h2v", "h2h", "v2h"])
+    demo.add_argument("--task", default="h2v", choices=sorted(TASKS))
     demo.add_argument("--seconds", type=float, default=3.0, help="simulated time (default 3 s)")
+
+    ev = sub.add_parser("evaluate", help="run a controller for one episode and print the paper's metrics")
+    ev.add_argument("--controller", required=True, choices=["dqn", "su", "dp"])
+    ev.add_argument("--policy", help="DQN policy .zip (default: the one shipped for the task)")
+    ev.add_argument("--task", default="h2v", choices=sorted(TASKS))
+    ev.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
+    ev.add_argument("--mass", type=_positive, default=0.020, help="kg (default 0.020)")
+    ev.add_argument("--a", type=_positive, default=0.034, help="semi-major axis, m (default 0.034)")
+    ev.add_argument("--b", type=_positive, default=0.026, help="semi-minor axis, m (default 0.026)")
+    ev.add_argument("--tau-max", type=_positive, default=1e-3, help="torque limit, N m (default 1e-3)")
+    ev.add_argument(
+        "--action-type",
+        choices=["continuous", "discrete"],
+        help="default: su continuous (as the paper), dp and dqn discrete",
+    )
+    ev.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    ev.add_argument("--plot", metavar="DIR", help="write θ(t)/τ(t) and phase-portrait PNGs into DIR")
+
     args = parser.parse_args(argv)
-    if args.command == "demo":
-        if not (math.isfinite(args.seconds) and args.seconds > 0):
-            parser.error("--seconds must be > 0")
-        return _demo(args)
-    return 1
+    try:
+        if args.command == "demo":
+            if not (math.isfinite(args.seconds) and args.seconds > 0):
+                parser.error("--seconds must be > 0")
+            return _demo(args)
+        if args.policy and args.controller != "dqn":
+            parser.error("--policy is for --controller dqn")
+        return _evaluate(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+        print(f"mjcyl {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

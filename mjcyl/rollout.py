@@ -32,10 +32,8 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
     """One whole episode (env.episode_steps steps, or until it diverges) from the env's start state."""
     env = env.unwrapped
     if controller.action_type != env.action_type:
-        raise ValueError(
-            f"controller gives {controller.action_type} actions but the env takes {env.action_type} ones"
-        )
-    obs, info = env.reset(seed=seed)
+        raise ValueError(f"controller gives {controller.action_type} actions but the env takes {env.action_type} ones")
+    _, info = env.reset(seed=seed)
     controller.reset()
     theta, omega, tau, infos = [info["theta"]], [info["omega"]], [], []
     truncated = False
@@ -43,7 +41,7 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         action = controller(theta[-1], omega[-1])
         if env.action_type == "continuous":
             action = np.array([action], dtype=np.float32)
-        obs, _, _, truncated, info = env.step(action)
+        _, _, _, truncated, info = env.step(action)
         tau.append(info["tau"])
         infos.append(info)
         if info["diverged"]:

@@ -1,0 +1,41 @@
+"""Controllers for the env: SU (swing-up + LQR), DP (the grid optimum) and a trained DQN."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mjcyl.control.base import Controller, Quantized
+from mjcyl.control.dp import DPController, cached_solve
+from mjcyl.control.dqn import DQNController, shipped_policy
+from mjcyl.control.swingup import SwingUpLQR
+
+CONTROLLERS = ("su", "dp", "dqn")
+NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"}
+
+
+def make_controller(name: str, env, policy: str | Path | None = None, progress: bool = True) -> Controller:
+    """The controller `name` for the env's cylinder, torque limit, target and action type."""
+    env = env.unwrapped
+    if name == "su":
+        su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
+        return su if env.action_type == "continuous" else Quantized(su, env.tau_max)
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; valid: {list(CONTROLLERS)}")
+    if env.action_type != "discrete":
+        raise ValueError(f"controller {name!r} plays the three discrete actions; use action_type 'discrete'")
+    if name == "dp":
+        solution = cached_solve(env.cylinder, env.tau_max, env.theta0, env.theta_ref, progress=progress)
+        return DPController(solution)
+    return DQNController(policy if policy is not None else shipped_policy(env.task), env.task, env.theta_ref)
+
+
+__all__ = [
+    "CONTROLLERS",
+    "NATIVE_ACTION_TYPE",
+    "Controller",
+    "DPController",
+    "DQNController",
+    "Quantized",
+    "SwingUpLQR",
+    "make_controller",
+]

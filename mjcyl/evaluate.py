@@ -1,0 +1,75 @@
+"""Evaluate a controller on one episode of a task: the metrics, with what was run, and the trajectory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.rollout import Trajectory, rollout
+
+UNITS = {
+    "ise": "rad² s",
+    "itse": "rad² s²",
+    "settling_time": "s",
+    "error_band": "rad",
+    "overshoot": "rad",
+    "effort": "N m s",
+    "switches": "",
+}
+
+
+def evaluate(
+    controller: str,
+    task: str = "h2v",
+    backend: str = "mujoco",
+    mass: float = 0.020,
+    a: float = 0.034,
+    b: float = 0.026,
+    tau_max: float = 1e-3,
+    policy: str | Path | None = None,
+    action_type: str | None = None,
+    progress: bool = True,
+) -> tuple[dict, Trajectory]:
+    """One episode of `controller` ("su" | "dp" | "dqn"); action_type defaults to the controller's own
+    (SU: continuous torque, as the paper; DP and DQN: the three discrete actions)."""
+    action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
+    env = EllipticCylinderEnv(task=task, backend=backend, mass=mass, a=a, b=b, tau_max=tau_max, action_type=action_type)
+    policy_controller = make_controller(controller, env, policy=policy, progress=progress)
+    traj = rollout(env, policy_controller)
+    result = {
+        "controller": controller,
+        "task": task,
+        "backend": backend,
+        "action_type": action_type,
+        "mass": mass,
+        "a": a,
+        "b": b,
+        "tau_max": env.tau_max,
+        "theta0": env.theta0,
+        "theta_ref": env.theta_ref,
+        "steps": len(traj.tau),
+        "diverged": traj.diverged,
+        **traj.metrics(),
+    }
+    if controller == "dqn":
+        result["policy"] = str(getattr(policy_controller, "path", policy))
+    return result, traj
+
+
+def table(result: dict) -> str:
+    """The result as a readable table."""
+    head = (
+        f"{result['controller'].upper()} on {result['task']} ({result['backend']}, {result['action_type']} actions): "
+        f"m {1e3 * result['mass']:g} g, a {1e3 * result['a']:g} mm, b {1e3 * result['b']:g} mm, "
+        f"tau_max {result['tau_max']:g} N m, theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad, "
+        f"{result['steps']} steps"
+    )
+    lines = [head]
+    for name, unit in UNITS.items():
+        value = result[name]
+        text = "never (outside 0.02 rad at the end)" if value is None else f"{value:.4g}"
+        lines.append(f"  {name:<14} {text:>10} {unit}")
+    if result["diverged"]:
+        lines.append("  the episode diverged (non-finite state or |omega| > 1000 rad/s)")
+    return "\n".join(lines)

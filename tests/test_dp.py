@@ -1,0 +1,71 @@
+"""DP: the grid operators, optimality against SU, convergence under refinement, the cache."""
+
+import numpy as np
+import pytest
+
+from mjcyl.control import Quantized, SwingUpLQR, dp
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.rollout import rollout
+
+SMALL = (201, 101)  # coarse but enough to beat SU everywhere; the default grid is tested in scripts/
+
+
+@pytest.fixture(scope="module")
+def h2v():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic")
+    solutions = {}
+    for shape in (SMALL, (401, 201)):
+        grid = dp.default_grid(env.cylinder, env.tau_max, env.theta0, env.theta_ref, shape)
+        solutions[shape] = dp.solve(env.cylinder, env.tau_max, env.theta_ref, grid, progress=False)
+    return env, solutions
+
+
+def test_transition_rows_are_bilinear_weights_of_the_exact_map():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic")
+    grid = dp.Grid(-1.0, 2.0, 31, 8.0, 21)
+    matrices = dp.transition_matrices(env.cylinder, env.tau_max, grid)
+    theta, omega = (x.ravel() for x in np.meshgrid(grid.theta, grid.omega, indexing="ij"))
+    for level, p in zip(dp.ACTIONS, matrices, strict=True):
+        np.testing.assert_allclose(p.sum(axis=1).A.ravel(), 1.0, rtol=1e-12)
+        # bilinear interpolation is exact on a function linear in θ and ω: recover the landing point
+        t1, w1, _ = env.cylinder.advance(theta, omega, 0.0, level * env.tau_max)
+        inside = (t1 > grid.theta_lo) & (t1 < grid.theta_hi) & (np.abs(w1) < grid.omega_max)
+        np.testing.assert_allclose((p @ theta)[inside], t1[inside], atol=1e-12)
+        np.testing.assert_allclose((p @ omega)[inside], w1[inside], atol=1e-12)
+
+
+def test_dp_refinement_changes_the_closed_loop_ise_little(h2v):
+    env, solutions = h2v
+    ises = [rollout(env, dp.DPController(s)).metrics()["ise"] for s in solutions.values()]
+    assert abs(ises[1] - ises[0]) / ises[1] < 0.05  # 201 -> 401: ~4 %; scripts/dp_convergence.py: < 1 % at 801
+    for solution, ise in zip(solutions.values(), ises, strict=True):
+        assert solution.value(env.theta0, 0.0) == pytest.approx(ise, rel=0.06)  # the grid's own estimate
+
+
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+@pytest.mark.parametrize("task", ["v2v", "h2v", "h2h", "v2h"])
+def test_dp_beats_su_on_the_same_three_actions(task, backend):
+    env = EllipticCylinderEnv(task=task, backend=backend)
+    grid = dp.default_grid(env.cylinder, env.tau_max, env.theta0, env.theta_ref, SMALL)
+    optimum = rollout(env, dp.DPController(dp.solve(env.cylinder, env.tau_max, env.theta_ref, grid, progress=False)))
+    su = rollout(env, Quantized(SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref), env.tau_max))
+    m_dp, m_su = optimum.metrics(), su.metrics()
+    assert m_dp["settling_time"] is not None
+    assert m_dp["ise"] < 0.8 * m_su["ise"]
+
+
+def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
+    env = EllipticCylinderEnv(task="v2h", backend="analytic")
+    args = (env.cylinder, env.tau_max, env.theta0, env.theta_ref)
+    first = dp.cached_solve(*args, shape=(61, 31), progress=False, directory=tmp_path)
+    files = list((tmp_path / "dp").glob("*.npz"))
+    assert len(files) == 1
+    with monkeypatch.context() as patch:
+        patch.setattr(dp, "solve", lambda *a, **k: pytest.fail("solved again instead of loading the cache"))
+        again = dp.cached_solve(*args, shape=(61, 31), progress=False, directory=tmp_path)
+    np.testing.assert_array_equal(again.q, first.q)
+    other = EllipticCylinderEnv(task="v2h", backend="analytic", mass=0.025)
+    dp.cached_solve(
+        other.cylinder, other.tau_max, other.theta0, other.theta_ref, shape=(61, 31), progress=False, directory=tmp_path
+    )
+    assert len(list((tmp_path / "dp").glob("*.npz"))) == 2

@@ -1,0 +1,98 @@
+"""`mjcyl evaluate`: JSON and table output, plots, and clear errors for bad input."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+KEYS = {"ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches", "task", "backend"}
+
+
+def mjcyl(*args, env=None):
+    exe = shutil.which("mjcyl")
+    cmd = [exe] if exe else [sys.executable, "-m", "mjcyl.cli"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_json_and_plots(tmp_path):
+    out = mjcyl(
+        "evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json", "--plot", str(tmp_path)
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)  # stdout holds the one JSON object and nothing else
+    assert KEYS <= set(result)
+    assert result["task"] == "v2h" and result["mass"] == 0.020 and result["settling_time"] < 1.2
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "v2h-su-analytic-phase.png",
+        "v2h-su-analytic-response.png",
+    ]
+
+
+def test_dp_table_on_mujoco_with_a_cache(tmp_path):
+    import os
+
+    env = {**os.environ, "MJCYL_CACHE": str(tmp_path)}
+    out = mjcyl("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "mujoco", "--mass", "0.025", env=env)
+    assert out.returncode == 0, out.stderr
+    assert "DP on v2h (mujoco, discrete actions): m 25 g" in out.stdout and "settling_time" in out.stdout
+    assert len(list((tmp_path / "dp").glob("*.npz"))) == 1
+
+
+@pytest.fixture
+def h2h_policy(tmp_path):
+    from stable_baselines3 import DQN
+
+    from mjcyl.env import EllipticCylinderEnv
+
+    model = DQN("MlpPolicy", EllipticCylinderEnv(task="h2h", backend="analytic"), device="cpu")
+    model.mjcyl = {"task": "h2h"}  # what `mjcyl train` records; SB3 saves it in the zip
+    path = tmp_path / "h2h.zip"
+    model.save(path)
+    return path
+
+
+def test_dqn_policy_runs_on_its_task_and_is_refused_on_another(h2h_policy):
+    out = mjcyl(
+        "evaluate",
+        "--controller",
+        "dqn",
+        "--policy",
+        str(h2h_policy),
+        "--task",
+        "h2h",
+        "--backend",
+        "analytic",
+        "--json",
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["steps"] == 2048
+    out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(h2h_policy), "--task", "h2v")
+    assert out.returncode == 2 and "trained for task 'h2h', not 'h2v'" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--controller", "pid"], "invalid choice"),
+        (["--controller", "dqn", "--policy", "/no/such.zip"], "not found"),
+        (["--controller", "dqn"], "no DQN policy is shipped"),
+        (["--controller", "dp", "--action-type", "continuous"], "three discrete actions"),
+        (["--controller", "su", "--mass", "-1"], "must be a finite number > 0"),
+        (["--controller", "su", "--a", "0.02"], "a (semi-major axis) must be >= b"),
+    ],
+)
+def test_bad_input_is_a_clear_error(args, message):
+    out = mjcyl("evaluate", *args)
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_a_file_that_is_no_policy_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.zip"
+    bad.write_text("not a zip")
+    out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(bad))
+    assert out.returncode == 2 and "is not a stable-baselines3 DQN policy" in out.stderr
+    assert "Traceback" not in out.stderr
