@@ -30,10 +30,12 @@ def response(traj: Trajectory, path: Path, title: str = "") -> Path:
 
 
 def phase(traj: Trajectory, path: Path, title: str = "") -> Path:
-    """The phase portrait (θ, ω), colored by time, θ_ref dashed."""
+    """The phase portrait (θ, ω) of the manoeuvre (see _transient_end), colored by time, θ_ref dashed."""
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    points = ax.scatter(traj.theta, traj.omega, c=traj.t, s=3, cmap="viridis")
-    ax.plot(traj.theta, traj.omega, lw=0.4, color="0.6", zorder=0)
+    shown = traj.t <= _transient_end(traj) + 1e-9
+    theta, omega, t = traj.theta[shown], traj.omega[shown], traj.t[shown]
+    points = ax.scatter(theta, omega, c=t, s=4, cmap="viridis")
+    ax.plot(theta, omega, lw=0.4, color="0.6", zorder=0)
     ax.axvline(traj.theta_ref, ls="--", color="tab:red", lw=1, label="θ_ref")
     fig.colorbar(points, ax=ax, label="t [s]")
     ax.set_xlabel("θ [rad]")
