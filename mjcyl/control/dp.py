@@ -130,15 +130,15 @@ def solve(
 
     with tqdm(total=horizon, desc=f"DP {grid.n_theta}x{grid.n_omega}", unit="sweep", disable=not progress) as bar:
         for sweep in range(1, horizon + 1):
-            q = (stacked @ value).reshape(len(ACTIONS), -1)
-            q += cost
-            value = q.min(axis=0)
+            ahead = (stacked @ value).reshape(len(ACTIONS), -1)  # P_a V for each action
+            value = np.minimum(np.minimum(ahead[0], ahead[1]), ahead[2])  # the stage cost is the same for all a
+            value += cost
             if sweep % 64 == 0 or sweep == horizon:  # argmin is as dear as the product: check rarely
-                greedy = q.argmin(axis=0).astype(np.int8)
+                greedy = ahead.argmin(axis=0).astype(np.int8)
                 changed, policy = int(np.count_nonzero(greedy != policy)), greedy
                 bar.set_postfix(changed=changed, refresh=False)
             bar.update()
-    q = q.reshape(len(ACTIONS), grid.n_theta, grid.n_omega).astype(np.float32)
+    q = (ahead + cost).reshape(len(ACTIONS), grid.n_theta, grid.n_omega)
     return DPSolution(q, grid, float(theta_ref), horizon, changed, time.perf_counter() - start)
 
 
