@@ -21,30 +21,26 @@ UNITS = {
 
 def evaluate(
     controller: str,
-    task: str = "h2v",
-    backend: str = "mujoco",
-    mass: float = 0.020,
-    a: float = 0.034,
-    b: float = 0.026,
-    tau_max: float = 1e-3,
     policy: str | Path | None = None,
     action_type: str | None = None,
     progress: bool = True,
+    **env_kwargs,
 ) -> tuple[dict, Trajectory]:
-    """One episode of `controller` ("su" | "dp" | "dqn"); action_type defaults to the controller's own
-    (SU: continuous torque, as the paper; DP and DQN: the three discrete actions)."""
+    """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
+    backend, mass, a, b, tau_max: the env's defaults where not given). action_type defaults to the
+    controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions)."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
-    env = EllipticCylinderEnv(task=task, backend=backend, mass=mass, a=a, b=b, tau_max=tau_max, action_type=action_type)
+    env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
     policy_controller = make_controller(controller, env, policy=policy, progress=progress)
     traj = rollout(env, policy_controller)
     result = {
         "controller": controller,
-        "task": task,
-        "backend": backend,
+        "task": env.task,
+        "backend": env.backend.name,
         "action_type": action_type,
-        "mass": mass,
-        "a": a,
-        "b": b,
+        "mass": env.cylinder.mass,
+        "a": env.cylinder.a,
+        "b": env.cylinder.b,
         "tau_max": env.tau_max,
         "theta0": env.theta0,
         "theta_ref": env.theta_ref,
@@ -53,7 +49,7 @@ def evaluate(
         **traj.metrics(),
     }
     if controller == "dqn":
-        result["policy"] = str(getattr(policy_controller, "path", policy))
+        result["policy"] = str(policy_controller.path)
     return result, traj
 
 
