@@ -60,12 +60,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.controller,
         task=args.task,
         backend=args.backend,
-        mass=args.mass,
-        a=args.a,
-        b=args.b,
-        tau_max=args.tau_max,
         policy=args.policy,
         action_type=args.action_type,
+        **_cylinder(args),
     )
     if args.plot:
         title = f"{args.controller.upper()} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
@@ -81,6 +78,45 @@ def _evaluate(args: argparse.Namespace) -> int:
         for path in result.get("plots", []):
             print(f"wrote {path}")
     return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    import json
+
+    from mjcyl.training import get_config, train
+
+    config = get_config(args.config)
+    summary = train(
+        args.task,
+        backend=args.backend,
+        config=config,
+        seed=args.seed,
+        timesteps=args.timesteps,
+        out=args.out,
+        resume=args.resume,
+        **_cylinder(args),
+    )
+    print(json.dumps(summary, indent=1, default=str))
+    return 0
+
+
+def _cylinder(args: argparse.Namespace) -> dict:
+    """The cylinder options given on the command line; the env's defaults fill the rest."""
+    return {name: getattr(args, name) for name in ("mass", "a", "b", "tau_max") if getattr(args, name) is not None}
+
+
+def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--mass", type=_positive, help="kg (default 0.020)")
+    parser.add_argument("--a", type=_positive, help="semi-major axis, m (default 0.034)")
+    parser.add_argument("--b", type=_positive, help="semi-minor axis, m (default 0.026)")
+    parser.add_argument("--tau-max", type=_positive, help="torque limit, N m (default 1e-3)")
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be an integer > 0, got {text}")
+    return value
 
 
 def _positive(text: str) -> float:
@@ -104,10 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--policy", help="DQN policy .zip (default: the one shipped for the task)")
     ev.add_argument("--task", default="h2v", choices=sorted(TASKS))
     ev.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
-    ev.add_argument("--mass", type=_positive, default=0.020, help="kg (default 0.020)")
-    ev.add_argument("--a", type=_positive, default=0.034, help="semi-major axis, m (default 0.034)")
-    ev.add_argument("--b", type=_positive, default=0.026, help="semi-minor axis, m (default 0.026)")
-    ev.add_argument("--tau-max", type=_positive, default=1e-3, help="torque limit, N m (default 1e-3)")
+    _add_cylinder_options(ev)
     ev.add_argument(
         "--action-type",
         choices=["continuous", "discrete"],
@@ -116,16 +149,28 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     ev.add_argument("--plot", metavar="DIR", help="write θ(t)/τ(t) and phase-portrait PNGs into DIR")
 
+    tr = sub.add_parser("train", help="train a DQN on a task (stable-baselines3)")
+    tr.add_argument("--task", default="h2v", choices=sorted(TASKS))
+    tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"])
+    tr.add_argument("--config", default="fast", choices=["fast", "paper"], help="default fast; paper: the paper's DQN")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")
+    tr.add_argument("--out", type=Path, help="run folder (default runs/<task>-<backend>-<config>-s<seed>/)")
+    tr.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    _add_cylinder_options(tr)
+
     args = parser.parse_args(argv)
     try:
         if args.command == "demo":
             if not (math.isfinite(args.seconds) and args.seconds > 0):
                 parser.error("--seconds must be > 0")
             return _demo(args)
+        if args.command == "train":
+            return _train(args)
         if args.policy and args.controller != "dqn":
             parser.error("--policy is for --controller dqn")
         return _evaluate(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
         print(f"mjcyl {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

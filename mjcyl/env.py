@@ -67,7 +67,7 @@ class EllipticCylinderEnv(gym.Env):
 
     ## Arguments
     task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), mass (kg), a, b (m),
-    tau_max (N m), reward ("normalized" | "basic"), action_type ("discrete" | "continuous"),
+    tau_max (N m), reward ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"),
     render_mode (None; rendering comes later), theta0 and theta_ref (rad; override the task's),
     episode_steps (2048).
     """
@@ -160,7 +160,7 @@ class EllipticCylinderEnv(gym.Env):
         if abs(omega) > OMEGA_LIMIT:
             self._diverged = truncated = True
         info = self._info(tau)
-        info.update(terms)
+        info.update({name: float(value) for name, value in terms.items()})
         return self._obs.copy(), float(reward), False, truncated, info
 
     # -- helpers -----------------------------------------------------------------------------

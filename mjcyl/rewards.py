@@ -1,15 +1,18 @@
-"""The paper's rewards: eq. 1 ("basic") and the distance-normalized eq. 2 ("normalized").
+"""The paper's rewards, eq. 1 ("basic") and the distance-normalized eq. 2 ("normalized"), and "ise".
 
 Each returns (reward, terms); terms holds the in-band bonus and the three penalty terms of the
-"otherwise" branch (angle, velocity, torque), computed always so they can be logged.
+"otherwise" branch (angle, velocity, torque), computed always so they can be logged. Every function
+takes floats or numpy arrays (one env, or many stepped together in mjcyl.vec_env).
 """
 
 from __future__ import annotations
 
-import math
+import numpy as np
+
+ArrayLike = float | np.ndarray
 
 
-def basic(theta: float, omega: float, tau: float, theta_ref: float, theta0: float) -> tuple[float, dict]:
+def basic(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
     """Eq. 1: 2 if |e| < 0.01 and |ω| < 1; 1 if |e| < 0.05; else −(e² + 0.1 ω² + 0.001 τ²)."""
     e = theta - theta_ref
     terms = {
@@ -17,28 +20,44 @@ def basic(theta: float, omega: float, tau: float, theta_ref: float, theta0: floa
         "reward_velocity": -0.1 * omega * omega,
         "reward_torque": -0.001 * tau * tau,
     }
-    bonus = 2.0 if abs(e) < 0.01 and abs(omega) < 1.0 else 1.0 if abs(e) < 0.05 else 0.0
-    return _combine(bonus, terms)
+    return _combine(_bonus(e, omega, 0.01, 1.0, 0.05), terms)
 
 
-def normalized(theta: float, omega: float, tau: float, theta_ref: float, theta0: float) -> tuple[float, dict]:
+def normalized(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
     """Eq. 2: 2 if |e| < 0.001 and |ω| < 0.001; 1 if |e| < 0.02;
     else −[(π e / (θ_ref − θ0))² + 0.025 ω² + 4000 τ²]."""
     e = theta - theta_ref
-    scaled = math.pi * e / (theta_ref - theta0)
     terms = {
-        "reward_angle": -(scaled * scaled),
+        "reward_angle": _angle(e, theta_ref, theta0),
         "reward_velocity": -0.025 * omega * omega,
         "reward_torque": -4000.0 * tau * tau,
     }
-    bonus = 2.0 if abs(e) < 0.001 and abs(omega) < 0.001 else 1.0 if abs(e) < 0.02 else 0.0
-    return _combine(bonus, terms)
+    return _combine(_bonus(e, omega, 0.001, 0.001, 0.02), terms)
 
 
-def _combine(bonus: float, terms: dict) -> tuple[float, dict]:
+def ise(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
+    """Eq. 2's angle term alone, −(π e / (θ_ref − θ0))², everywhere: no bands, no velocity or torque
+    terms. An episode's return is then −π² Σ e² / (θ_ref − θ0)², the ISE the metrics score (less
+    its n = 0 term) in units of the task's distance: maximizing it is the DP's objective."""
+    angle = _angle(theta - theta_ref, theta_ref, theta0)
+    zero = np.zeros_like(angle)
+    return angle, {"reward_angle": angle, "reward_velocity": zero, "reward_torque": zero, "reward_bonus": zero}
+
+
+def _angle(e: ArrayLike, theta_ref: float, theta0: float) -> ArrayLike:
+    scaled = np.pi * e / (theta_ref - theta0)
+    return -(scaled * scaled)
+
+
+def _bonus(e: ArrayLike, omega: ArrayLike, tight: float, slow: float, band: float) -> ArrayLike:
+    """2 inside the tight band at low speed, 1 inside the wide band, else 0."""
+    return np.where((abs(e) < tight) & (abs(omega) < slow), 2.0, np.where(abs(e) < band, 1.0, 0.0))
+
+
+def _combine(bonus: ArrayLike, terms: dict):
     terms["reward_bonus"] = bonus
-    reward = bonus if bonus else terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
-    return reward, terms
+    penalty = terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
+    return np.where(bonus > 0, bonus, penalty), terms
 
 
-REWARDS = {"basic": basic, "normalized": normalized}
+REWARDS = {"basic": basic, "normalized": normalized, "ise": ise}

@@ -123,7 +123,7 @@ def test_divergence_truncates_and_says_so(backend):
         ({"tau_max": float("inf")}, "tau_max"),
         ({"task": "up"}, "valid: \\['h2h', 'h2v', 'v2h', 'v2v'\\]"),
         ({"backend": "bullet"}, "valid: \\['mujoco', 'analytic'\\]"),
-        ({"reward": "dense"}, "valid: \\['basic', 'normalized'\\]"),
+        ({"reward": "dense"}, "valid: \\['basic', 'ise', 'normalized'\\]"),
         ({"action_type": "box"}, "valid: \\['discrete', 'continuous'\\]"),
         ({"render_mode": "human"}, "render_mode"),
         ({"theta0": 1.0, "theta_ref": 1.0}, "differ"),

@@ -53,7 +53,7 @@ def h2h_policy(tmp_path):
     return path
 
 
-def test_dqn_policy_runs_on_its_task_and_is_refused_on_another(h2h_policy):
+def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
     out = mjcyl(
         "evaluate",
         "--controller",
@@ -69,8 +69,7 @@ def test_dqn_policy_runs_on_its_task_and_is_refused_on_another(h2h_policy):
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["steps"] == 2048
     out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(h2h_policy), "--task", "h2v")
-    assert out.returncode == 2 and "trained for task 'h2h', not 'h2v'" in out.stderr
-    assert "Traceback" not in out.stderr
+    assert out.returncode == 0 and "trained for task 'h2h', not 'h2v'" in out.stderr
 
 
 @pytest.mark.parametrize(
@@ -78,7 +77,6 @@ def test_dqn_policy_runs_on_its_task_and_is_refused_on_another(h2h_policy):
     [
         (["--controller", "pid"], "invalid choice"),
         (["--controller", "dqn", "--policy", "/no/such.zip"], "not found"),
-        (["--controller", "dqn"], "no DQN policy is shipped"),
         (["--controller", "dp", "--action-type", "continuous"], "three discrete actions"),
         (["--controller", "su", "--mass", "-1"], "must be a finite number > 0"),
         (["--controller", "su", "--a", "0.02"], "a (semi-major axis) must be >= b"),

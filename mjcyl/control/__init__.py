@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mjcyl.control.base import Controller, Quantized
 from mjcyl.control.dp import DPController, cached_solve
-from mjcyl.control.dqn import DQNController, shipped_policy
+from mjcyl.control.dqn import DQNController, load_policy, shipped_policy
 from mjcyl.control.swingup import SwingUpLQR
 
 CONTROLLERS = ("su", "dp", "dqn")
@@ -26,7 +26,7 @@ def make_controller(name: str, env, policy: str | Path | None = None, progress: 
     if name == "dp":
         solution = cached_solve(env.cylinder, env.tau_max, env.theta0, env.theta_ref, progress=progress)
         return DPController(solution)
-    return DQNController(policy if policy is not None else shipped_policy(env.task), env.task, env.theta_ref)
+    return load_policy(policy if policy is not None else shipped_policy(env.task), env.task, env.theta_ref)
 
 
 __all__ = [
@@ -37,5 +37,6 @@ __all__ = [
     "DQNController",
     "Quantized",
     "SwingUpLQR",
+    "load_policy",
     "make_controller",
 ]

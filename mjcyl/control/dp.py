@@ -67,9 +67,14 @@ def default_grid(
     speed at rest height with the energy of an upright plus π/2 rad of full torque."""
     margin = 0.5 * math.pi + 0.3
     lo, hi = min(theta0, theta_ref) - margin, max(theta0, theta_ref) + margin
+    return Grid(lo, hi, shape[0], speed_scale(cylinder, tau_max), shape[1])
+
+
+def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
+    """|ω| [rad/s] at rest height with the energy of an upright plus π/2 rad of full torque: about the
+    fastest an episode of any task gets."""
     surplus = cylinder.potential_energy(math.pi / 2) - cylinder.potential_energy(0.0) + tau_max * math.pi / 2
-    omega_max = math.sqrt(2.0 * surplus / cylinder.inertia(0.0))
-    return Grid(lo, hi, shape[0], omega_max, shape[1])
+    return math.sqrt(2.0 * surplus / cylinder.inertia(0.0))
 
 
 @dataclass

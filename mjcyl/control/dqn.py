@@ -1,15 +1,20 @@
 """A trained stable-baselines3 DQN policy as a controller, with a check of what it was trained for.
 
 Policies written by `mjcyl train` carry a `mjcyl` attribute (saved inside the zip by SB3 with the
-model's other attributes): the task, backend and cylinder they were trained on.
+model's other attributes): the task, backend, cylinder and config they were trained with.
 """
 
 from __future__ import annotations
 
+import warnings
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import torch
+
+# Loaded over what a policy zip says about training, so loading sets up no replay buffer.
+INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_steps": 1, "buffer_size": 1}
 
 
 def shipped_policy(task: str) -> Path:
@@ -17,36 +22,43 @@ def shipped_policy(task: str) -> Path:
     path = Path(str(resources.files("mjcyl") / "policies" / f"{task}.zip"))
     if not path.is_file():
         raise FileNotFoundError(
-            f"no DQN policy is shipped for task {task!r} yet; pass --policy PATH "
+            f"no DQN policy is shipped for task {task!r}; pass --policy PATH "
             "(a stable-baselines3 DQN .zip, e.g. from `mjcyl train`)"
         )
     return path
 
 
 class DQNController:
-    """Greedy actions of a DQN on the observation (θ, ω, θ_ref)."""
+    """Greedy actions, argmax_a Q(obs, a), of a DQN on the observation (θ, ω, θ_ref)."""
 
     action_type = "discrete"
 
-    def __init__(self, path: str | Path, task: str, theta_ref: float) -> None:
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"policy file {str(path)!r} not found")
-        from stable_baselines3 import DQN
-
-        try:
-            self.model = DQN.load(path, device="cpu")
-        except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
-            raise ValueError(f"{str(path)!r} is not a stable-baselines3 DQN policy: {exc}") from None
-        meta = getattr(self.model, "mjcyl", None) or {}
-        if meta.get("task", task) != task:
-            raise ValueError(f"policy {str(path)!r} was trained for task {meta['task']!r}, not {task!r}")
-        self.meta, self.theta_ref, self.path = meta, float(theta_ref), path
+    def __init__(self, model, theta_ref: float, path: Path | None = None) -> None:
+        self.model, self.theta_ref, self.path = model, float(theta_ref), path
+        self.meta = getattr(model, "mjcyl", None) or {}
 
     def reset(self) -> None:
         pass
 
     def __call__(self, theta: float, omega: float) -> int:
-        obs = np.array([theta, omega, self.theta_ref], dtype=np.float32)
-        action, _ = self.model.predict(obs, deterministic=True)
-        return int(action)
+        obs = torch.as_tensor(np.array([[theta, omega, self.theta_ref]], dtype=np.float32))
+        with torch.no_grad():  # what model.predict(deterministic=True) does, without its overhead
+            return int(self.model.q_net(obs).argmax())
+
+
+def load_policy(path: str | Path, task: str, theta_ref: float) -> DQNController:
+    """The DQN saved at `path` as a controller for `task`; warns if it was trained for another task."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"policy file {str(path)!r} not found")
+    from stable_baselines3 import DQN
+
+    try:
+        model = DQN.load(path, device="cpu", custom_objects=INFERENCE_ONLY)
+    except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
+        raise ValueError(f"{str(path)!r} is not a stable-baselines3 DQN policy: {exc}") from None
+    controller = DQNController(model, theta_ref, path)
+    trained = controller.meta.get("task")
+    if trained is not None and trained != task:
+        warnings.warn(f"policy {str(path)!r} was trained for task {trained!r}, not {task!r}", stacklevel=2)
+    return controller

@@ -1,0 +1,271 @@
+"""What runs alongside SB3's DQN: the paper's ε schedule, the episode log, evaluation with best-model
+selection and early stop, and atomic checkpoints for --resume.
+
+SB3 calls each callback once per `step()` of the vectorized env, i.e. every n_envs transitions, so
+all frequencies here are in env steps (`num_timesteps`), never in callback calls.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from mjcyl.control.dqn import DQNController
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.paper import beats_paper_rl
+from mjcyl.rollout import rollout
+
+EVAL_COLUMNS = ("ise", "itse", "settling_time", "error_band", "beats_paper")
+LOG_COLUMNS = ("episode", "timesteps", "wall_s", "return", "mean_reward", "length", "epsilon", *EVAL_COLUMNS)
+EVAL_LOG_COLUMNS = ("timesteps", "wall_s", *EVAL_COLUMNS, "new_best")
+
+
+class EpisodeEpsilon:
+    """ε ← max(ε_min, decay · ε) after every finished episode (the paper's schedule; SB3's own is linear
+    in timesteps). It is installed as the model's `exploration_schedule`, which SB3 queries every step;
+    the episode count goes into each checkpoint, so a resumed run goes on with the ε it had."""
+
+    def __init__(self, start: float, minimum: float, decay: float) -> None:
+        if not (0 <= minimum <= start <= 1 and 0 < decay <= 1):
+            raise ValueError(
+                f"need 0 <= eps_min <= eps_start <= 1 and 0 < eps_decay <= 1, got {start}, {minimum}, {decay}"
+            )
+        self.start, self.minimum, self.decay = start, minimum, decay
+        self.episodes = 0
+
+    @property
+    def value(self) -> float:
+        return max(self.minimum, self.start * self.decay**self.episodes)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.value
+
+
+def save_atomic(model, path: Path) -> None:
+    """model.save to a temporary name beside `path`, then rename: a kill never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".zip", delete=False) as tmp:
+        pass
+    model.save(tmp.name)
+    os.replace(tmp.name, path)
+
+
+class EpisodeLog(BaseCallback):
+    """One CSV row per finished episode (its return and mean reward in the env's own reward units, its
+    length, ε, and the latest evaluation if one ran since the last row; all evaluations are in the
+    Evaluation callback's own CSV), the paper's ε per episode, a
+    progress bar, and — for `select="reward"` — best.zip: the model at the end of the training episode
+    with the highest mean reward, as the paper keeps."""
+
+    def __init__(
+        self,
+        path: Path,
+        epsilon: EpisodeEpsilon,
+        reward_scale: float,
+        total: int,
+        best_path: Path | None = None,
+        progress: bool = True,
+    ) -> None:
+        super().__init__()
+        self.path, self.epsilon, self.reward_scale = path, epsilon, reward_scale
+        self.total, self.best_path, self.progress = total, best_path, progress
+        self.best_reward = -np.inf
+        self.pending_eval: dict | None = None
+        self.elapsed = 0.0  # wall seconds of training, over resumes
+        self._recent: deque[float] = deque(maxlen=20)
+
+    def _on_training_start(self) -> None:
+        n = self.training_env.num_envs
+        self._return, self._length = np.zeros(n), np.zeros(n, dtype=np.int64)
+        self._start = time.perf_counter() - self.elapsed
+        new = not self.path.is_file()
+        self._file = self.path.open("a", newline="")
+        self._csv = csv.writer(self._file)
+        if new:
+            self._csv.writerow(LOG_COLUMNS)
+        from tqdm.auto import tqdm
+
+        self._bar = tqdm(
+            total=self.total, initial=self.num_timesteps, unit="step", unit_scale=True, disable=not self.progress
+        )
+
+    def _on_step(self) -> bool:
+        rewards = self.locals["rewards"] / self.reward_scale
+        self._return += rewards
+        self._length += 1
+        self.elapsed = time.perf_counter() - self._start
+        ended = np.flatnonzero(self.locals["dones"])
+        for i in ended:
+            self.epsilon.episodes += 1
+            mean = self._return[i] / self._length[i]
+            self._recent.append(mean)
+            row = [self.epsilon.episodes, self.num_timesteps, f"{self.elapsed:.2f}", f"{self._return[i]:.6g}"]
+            row += [f"{mean:.6g}", int(self._length[i]), f"{self.epsilon.value:.5f}"]
+            evaluation, self.pending_eval = self.pending_eval or {}, None
+            row += [_cell(evaluation.get(name)) for name in EVAL_COLUMNS]
+            self._csv.writerow(row)
+            if self.best_path is not None and mean > self.best_reward:
+                self.best_reward = mean
+                save_atomic(self.model, self.best_path)
+            self._return[i], self._length[i] = 0.0, 0
+        if ended.size:
+            self._file.flush()  # whole rows on disk, so a checkpoint never names rows that were lost
+        self._bar.update(self.num_timesteps - self._bar.n)
+        if self._recent:
+            self._bar.set_postfix(
+                episodes=self.epsilon.episodes,
+                reward=f"{np.mean(self._recent):.3g}",
+                eps=f"{self.epsilon.value:.3f}",
+                refresh=False,
+            )
+        return True
+
+    def _on_training_end(self) -> None:
+        self._bar.close()
+        self._file.close()
+
+    def state(self) -> dict:
+        return {"best_reward": self.best_reward, "elapsed": self.elapsed, "episodes": self.epsilon.episodes}
+
+    def restore(self, state: dict, timesteps: int) -> None:
+        """Take the state saved with a checkpoint at `timesteps`, and drop log rows written after it."""
+        self.best_reward, self.elapsed = state["best_reward"], state["elapsed"]
+        truncate_csv(self.path, timesteps)
+
+
+class Evaluation(BaseCallback):
+    """Every `eval_freq` env steps, one greedy episode from the task's start in a fresh env (the
+    training backend, the env's full 2048 steps), scored with the paper's metrics and logged to `path`
+    (a CSV row per evaluation). best.zip keeps the
+    best policy: one that beats the paper's DQN (mjcyl.paper) before one that does not, then the lower
+    ISE. Once the paper is beaten, training stops after `patience` evaluations without a lower ISE
+    (-1: never stops early)."""
+
+    def __init__(
+        self, env_kwargs: dict, eval_freq: int, best_path: Path, patience: int, log: EpisodeLog, path: Path
+    ) -> None:
+        super().__init__()
+        self.env_kwargs, self.eval_freq, self.best_path, self.path = env_kwargs, eval_freq, best_path, path
+        self.patience, self.log = patience, log
+        self.best: dict | None = None  # metrics of best.zip, with the steps and wall time it was found at
+        self.criterion: dict | None = None  # when the paper was first beaten: timesteps and wall seconds
+        self.since_best = 0
+        self.last = 0
+
+    def evaluate(self) -> dict:
+        env = EllipticCylinderEnv(**self.env_kwargs)
+        metrics = rollout(env, DQNController(self.model, env.theta_ref)).metrics()
+        metrics["beats_paper"] = beats_paper_rl(env.task, metrics)
+        return metrics
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last < self.eval_freq:
+            return True
+        self.last = self.num_timesteps
+        m = self.evaluate()
+        self.log.pending_eval = m
+        for name in ("ise", "itse", "error_band"):
+            self.logger.record(f"eval/{name}", m[name])
+        self.logger.record("eval/settling_time", np.nan if m["settling_time"] is None else m["settling_time"])
+        where = {"timesteps": self.num_timesteps, "wall_s": round(self.log.elapsed, 2)}
+        if m["beats_paper"] and self.criterion is None:
+            self.criterion = where
+        new_best = self.best is None or (not m["beats_paper"], m["ise"]) < (
+            not self.best["beats_paper"],
+            self.best["ise"],
+        )
+        if new_best:
+            self.best, self.since_best = {**m, **where}, 0
+            save_atomic(self.model, self.best_path)
+        else:
+            self.since_best += 1
+        new = not self.path.is_file()
+        with self.path.open("a", newline="") as f:
+            if new:
+                csv.writer(f).writerow(EVAL_LOG_COLUMNS)
+            values = [where["timesteps"], where["wall_s"], *(m[name] for name in EVAL_COLUMNS), new_best]
+            csv.writer(f).writerow([_cell(v) for v in values])
+        return not (self.patience >= 0 and self.criterion is not None and self.since_best > self.patience)
+
+    def state(self) -> dict:
+        return {"best": self.best, "criterion": self.criterion, "since_best": self.since_best, "last": self.last}
+
+    def restore(self, state: dict, timesteps: int) -> None:
+        self.best, self.criterion = state["best"], state["criterion"]
+        self.since_best, self.last = state["since_best"], state["last"]
+        truncate_csv(self.path, timesteps)
+
+
+class Checkpoint(BaseCallback):
+    """Every `freq` env steps: the model, its replay buffer and the other callbacks' state into a new
+    folder ckpt-<steps>/, then `checkpoint.json` is renamed into place to point at it, then older
+    folders go. A kill at any moment leaves the previous complete checkpoint; --resume loses at most
+    one interval."""
+
+    def __init__(self, directory: Path, freq: int, parts: dict) -> None:
+        super().__init__()
+        self.directory, self.freq, self.parts = directory, freq, parts
+        self.last = 0
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last >= self.freq:
+            self.last = self.num_timesteps
+            self.save()
+        return True
+
+    def save(self) -> None:
+        folder = self.directory / f"ckpt-{self.num_timesteps:012d}"
+        folder.mkdir(parents=True, exist_ok=True)
+        self.model.save(folder / "model.zip")
+        self.model.save_replay_buffer(folder / "replay.pkl")
+        state = {name: part.state() for name, part in self.parts.items()}
+        state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last)
+        _write_json_atomic(self.directory / "checkpoint.json", state)
+        for old in self.directory.glob("ckpt-*"):
+            if old != folder:
+                shutil.rmtree(old, ignore_errors=True)
+
+
+def read_checkpoint(directory: Path) -> dict | None:
+    """The state of the newest complete checkpoint in `directory`, or None."""
+    index = directory / "checkpoint.json"
+    if not index.is_file():
+        return None
+    state = json.loads(index.read_text())
+    state["folder"] = directory / state["folder"]
+    return state
+
+
+def truncate_csv(path: Path, timesteps: int) -> None:
+    """Drop the rows logged after a checkpoint at `timesteps` (and any row a kill cut short)."""
+    if not path.is_file():
+        return
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    column = rows[0].index("timesteps")
+    kept = [rows[0]] + [r for r in rows[1:] if len(r) == len(rows[0]) and int(r[column]) <= timesteps]
+    with path.open("w", newline="") as f:
+        csv.writer(f).writerows(kept)
+
+
+def _write_json_atomic(path: Path, data: dict) -> None:
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".json", delete=False) as tmp:
+        json.dump(data, tmp, indent=1)
+    os.replace(tmp.name, path)
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool | np.bool_):
+        return str(int(value))
+    return f"{value:.6g}"

@@ -1,0 +1,128 @@
+"""Training configurations as data: the paper's DQN exactly, and `fast`, our default.
+
+Each value says where it came from: "paper" (Section 4-5 of Marczewski et al.), "chosen" (the paper
+is silent; our pick, with why), or "measured" (docs/training.md has the study behind it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    name: str
+    # -- environment ------------------------------------------------------------------------
+    n_envs: int  # envs stepped together; SB3 counts train_freq and callbacks in calls of this vector
+    reward: str  # the env's reward: "normalized" (eq. 2), "basic" (eq. 1) or "ise"
+    reward_floor: float  # rewards below this are raised to it (in the env's reward units), then
+    reward_scale: float  # multiplied by this before the replay buffer
+    episode_steps: int  # training episode length (evaluation always plays the env's 2048)
+    explore_fraction: float  # share of training episodes started anywhere in the task's region (else at θ0)
+    explore_margin: float  # rad: that region is θ0…θ_ref widened by this on each side, |ω| to the task's speed scale
+    # -- network -----------------------------------------------------------------------------
+    net_arch: tuple[int, ...]  # hidden layers of the Q-network (ReLU)
+    scale_inputs: bool  # feed ((θ − θ_ref)/|θ_ref − θ0|, ω/ω_scale) instead of the raw observation
+    # -- DQN ---------------------------------------------------------------------------------
+    learning_rate: float  # Adam
+    gamma: float  # discount
+    batch_size: int  # transitions per gradient step
+    buffer_size: int  # replay buffer capacity (transitions)
+    learning_starts: int  # env steps of random play before the first update
+    train_freq: int  # vector steps between updates
+    gradient_steps: int  # gradient steps per update
+    n_steps: int  # n-step returns
+    target_update_interval: int  # env steps between target-network updates
+    tau: float  # target update: θ' ← τ θ + (1 − τ) θ' (1: hard copy)
+    # -- exploration: ε ← max(eps_min, eps_decay · ε) after each finished episode -----------------
+    eps_start: float
+    eps_min: float
+    eps_decay: float
+    # -- budget, evaluation, checkpoints ------------------------------------------------------------
+    timesteps: int  # env steps in all (all envs together)
+    select: str  # what best.zip keeps: "reward" (best training episode, as the paper) or "metrics" (evaluation)
+    eval_freq: int  # env steps between greedy evaluations from the task's start ("metrics" only)
+    patience: int  # evaluations without a better ISE, once the paper is beaten, before stopping (-1: never stop)
+    checkpoint_freq: int  # env steps between checkpoints (model + replay buffer) for --resume
+
+    def replace(self, **changes) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+PAPER = TrainConfig(
+    name="paper",
+    n_envs=1,  # paper: one simulation
+    reward="normalized",  # paper: eq. 2
+    reward_floor=-math.inf,  # paper: no clipping
+    reward_scale=1.0,  # paper
+    episode_steps=2048,  # paper: 2048 steps per episode
+    explore_fraction=0.0,  # paper: every episode starts at the task's θ0
+    explore_margin=0.0,
+    net_arch=(64, 64, 64),  # paper: three hidden layers of 64, ReLU
+    scale_inputs=False,  # paper: the observation as it is
+    learning_rate=1e-3,  # paper: Adam, α = 0.001
+    gamma=0.99,  # paper
+    batch_size=1024,  # paper
+    buffer_size=1_000_000,  # chosen (paper silent): half the run's 2.05 M transitions, SB3's default
+    learning_starts=2048,  # chosen (paper silent): one episode of random play
+    train_freq=10,  # paper: an update every 10th step
+    gradient_steps=1,  # paper: one update
+    n_steps=1,  # paper: one-step TD error
+    target_update_interval=10_000,  # chosen (paper silent): SB3's default, about 5 episodes
+    tau=1.0,  # paper: a target network copied periodically
+    eps_start=1.0,  # paper: ε0 = 1.0
+    eps_min=0.05,  # paper
+    eps_decay=0.995,  # paper: per episode
+    timesteps=1000 * 2048,  # paper: 1000 episodes
+    select="reward",  # paper: the model with the highest average reward over a training episode
+    eval_freq=0,
+    patience=-1,  # paper: no early stopping
+    checkpoint_freq=50 * 2048,  # chosen: every 50 episodes (about a minute)
+)
+
+FAST = TrainConfig(
+    name="fast",
+    n_envs=16,  # measured: one numpy call steps them all; the gradient step is the cost, not the envs
+    reward="normalized",  # paper: eq. 2 — its bands give holding the upright a large action gap, and a DP
+    # on it (γ 0.99) is within 1-4 % of the least ISE on every task; "ise" has no gap near the target
+    reward_floor=-10.0,  # measured: caps the penalties of fast, far states, which otherwise swamp the fit
+    # of the Q-values that matter; a DP on the capped reward has the same optimum (docs/training.md)
+    reward_scale=0.1,  # measured: Q-values of order 1-20
+    episode_steps=256,  # measured: short episodes from many starts; the time limit bootstraps
+    explore_fraction=0.75,  # measured: exploring starts over the task's region are what finds the swing-up
+    explore_margin=0.3,  # rad beyond θ0 and θ_ref: room for the back-swing
+    net_arch=(256, 256),  # measured: 64 or 128 wide never held the upright within 0.02 rad
+    scale_inputs=True,  # chosen: inputs of order one
+    learning_rate=2.5e-4,  # measured: 5e-4 settled too, at a higher ISE
+    gamma=0.99,  # paper; measured: a DP with γ ≤ 0.95 prefers push-and-stall, γ 0.97 is 80 % off
+    batch_size=256,  # measured: 512 no better
+    buffer_size=500_000,  # chosen: the whole run at the default budget fits
+    learning_starts=10_000,  # chosen: 40 vector steps of random play
+    train_freq=1,  # chosen: one gradient step per vector step (16 transitions)
+    gradient_steps=1,
+    n_steps=3,  # measured: 1-step TD stalled; 3 found the swing-up in every run
+    target_update_interval=2000,  # chosen: 125 gradient steps
+    tau=1.0,  # measured: Polyak averaging (0.005) no better
+    eps_start=1.0,
+    eps_min=0.02,  # chosen: exploring starts explore, ε need not
+    eps_decay=0.99,  # chosen: ε reaches 0.02 after about 390 episodes (100 k steps)
+    timesteps=1_000_000,  # measured: about 5 minutes on one core
+    select="metrics",  # the issue's: best.zip is the best evaluated policy
+    eval_freq=5000,  # measured: an evaluation costs about 0.15 s; more of them pick a better best.zip
+    patience=40,  # chosen: stop after 200 k steps without a better ISE once the paper is beaten
+    checkpoint_freq=100_000,  # chosen: about 30 s of training
+)
+
+CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER)}
+
+
+def get_config(name: str) -> TrainConfig:
+    try:
+        return CONFIGS[name]
+    except KeyError:
+        raise ValueError(f"unknown config {name!r}; valid: {sorted(CONFIGS)}") from None

@@ -1,0 +1,282 @@
+"""`mjcyl train`: one DQN per task with stable-baselines3, in a run folder that can be resumed.
+
+DIR/ holds best.zip, final.zip, log.csv (a row per episode), eval.csv (a row per evaluation),
+tb/ (TensorBoard), curve.png,
+config.json (the exact config, task, backend, seed and library versions) and checkpoint/.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
+
+from analytic import EllipticCylinder
+from mjcyl.control.dp import speed_scale
+from mjcyl.env import BACKENDS, EllipticCylinderEnv
+from mjcyl.tasks import get_task
+from mjcyl.training.callbacks import (
+    Checkpoint,
+    EpisodeEpsilon,
+    EpisodeLog,
+    Evaluation,
+    read_checkpoint,
+    save_atomic,
+)
+from mjcyl.training.config import TrainConfig
+from mjcyl.training.features import TaskScaling
+from mjcyl.vec_env import AnalyticVecEnv, Starts
+
+CYLINDER_ARGS = ("mass", "a", "b", "tau_max")
+
+
+def default_run_dir(task: str, backend: str, config: TrainConfig, seed: int) -> Path:
+    return Path("runs") / f"{task}-{backend}-{config.name}-s{seed}"
+
+
+def starts(config: TrainConfig, task: str, cylinder: EllipticCylinder, tau_max: float) -> Starts | None:
+    """The exploring-start region: θ over the task's span widened by explore_margin on each side, and
+    energies up to an upright's plus π/2 rad of full torque (what the DP grid covers, too)."""
+    if config.explore_fraction <= 0:
+        return None
+    spec = get_task(task)
+    lo = min(spec.theta0, spec.theta_ref) - config.explore_margin
+    hi = max(spec.theta0, spec.theta_ref) + config.explore_margin
+    energy_max = cylinder.potential_energy(math.pi / 2) + tau_max * math.pi / 2
+    return Starts(lo, hi, energy_max, p_task=1.0 - config.explore_fraction)
+
+
+class TrainingStarts(gym.Wrapper):
+    """For a single env (the MuJoCo backend): starts episodes, clips and scales the reward as
+    AnalyticVecEnv does, so both backends train on the same problem."""
+
+    def __init__(self, env: EllipticCylinderEnv, starts: Starts | None, reward_floor: float, reward_scale: float):
+        super().__init__(env)
+        self.starts, self.reward_floor, self.reward_scale = starts, reward_floor, reward_scale
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        s = self.starts
+        if options is None and s is not None and self.np_random.random() >= s.p_task:
+            theta, omega = s.sample(self.np_random, 1, self.env.unwrapped.cylinder)
+            obs, info = self.env.reset(options={"theta0": float(theta[0]), "omega0": float(omega[0])})
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, self.reward_scale * max(reward, self.reward_floor), terminated, truncated, info
+
+
+def make_vec_env(config: TrainConfig, task: str, backend: str, env_kwargs: dict) -> VecEnv:
+    """The training envs: N analytic envs in one numpy call, else (MuJoCo, or a single env, where the
+    scalar analytic env is about 20x faster than numpy on arrays of one) N envs in a DummyVecEnv."""
+    cylinder = EllipticCylinder(env_kwargs["mass"], env_kwargs["a"], env_kwargs["b"])
+    region = starts(config, task, cylinder, env_kwargs["tau_max"])
+    if backend == "analytic" and config.n_envs > 1:
+        venv = AnalyticVecEnv(
+            config.n_envs,
+            task,
+            reward=config.reward,
+            episode_steps=config.episode_steps,
+            starts=region,
+            reward_scale=config.reward_scale,
+            reward_floor=config.reward_floor,
+            **env_kwargs,
+        )
+    else:
+
+        def one() -> gym.Env:
+            env = EllipticCylinderEnv(
+                task=task, backend=backend, reward=config.reward, episode_steps=config.episode_steps, **env_kwargs
+            )
+            return TrainingStarts(env, region, config.reward_floor, config.reward_scale)
+
+        venv = DummyVecEnv([one] * config.n_envs)
+    return VecMonitor(venv)
+
+
+def make_model(config: TrainConfig, venv: VecEnv, task: str, env_kwargs: dict, seed: int, tb: Path | None) -> DQN:
+    policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
+    if config.scale_inputs:
+        spec = get_task(task)
+        cylinder = EllipticCylinder(env_kwargs["mass"], env_kwargs["a"], env_kwargs["b"])
+        policy_kwargs["features_extractor_class"] = TaskScaling
+        policy_kwargs["features_extractor_kwargs"] = {
+            "theta_ref": spec.theta_ref,
+            "span": abs(spec.theta_ref - spec.theta0),
+            "omega_scale": speed_scale(cylinder, env_kwargs["tau_max"]),
+        }
+    model = DQN(
+        "MlpPolicy",
+        venv,
+        learning_rate=config.learning_rate,
+        buffer_size=config.buffer_size,
+        learning_starts=config.learning_starts,
+        batch_size=config.batch_size,
+        tau=config.tau,
+        gamma=config.gamma,
+        train_freq=config.train_freq,
+        gradient_steps=config.gradient_steps,
+        n_steps=config.n_steps,
+        target_update_interval=config.target_update_interval,
+        policy_kwargs=policy_kwargs,
+        tensorboard_log=str(tb) if tb else None,
+        seed=seed,
+        device="cpu",
+    )
+    model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+    return model
+
+
+def train(
+    task: str,
+    backend: str = "analytic",
+    config: TrainConfig | None = None,
+    seed: int = 0,
+    timesteps: int | None = None,
+    out: Path | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    **cylinder: float,
+) -> dict:
+    """Train a DQN on `task` and return a summary (also written to DIR/summary.json)."""
+    from mjcyl.training.config import FAST
+
+    config = config or FAST
+    get_task(task)
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+    timesteps = config.timesteps if timesteps is None else timesteps
+    if timesteps <= 0:
+        raise ValueError(f"timesteps must be > 0, got {timesteps}")
+    unknown = set(cylinder) - set(CYLINDER_ARGS)
+    if unknown:
+        raise TypeError(f"unknown arguments {sorted(unknown)}; the cylinder takes {list(CYLINDER_ARGS)}")
+    defaults = inspect.signature(EllipticCylinderEnv).parameters  # the env's defaults, stated once
+    env_kwargs = {name: float(cylinder.get(name, defaults[name].default)) for name in CYLINDER_ARGS}
+    out = Path(out) if out is not None else default_run_dir(task, backend, config, seed)
+    checkpoint = read_checkpoint(out / "checkpoint") if resume else None
+    if resume and checkpoint is None:
+        raise FileNotFoundError(f"--resume: no checkpoint in {str(out / 'checkpoint')!r} to resume from")
+    if not resume and (out / "log.csv").exists():
+        raise FileExistsError(f"{str(out)!r} already holds a run; pass --resume to continue it, or another --out")
+    if checkpoint is not None:
+        saved = json.loads((out / "config.json").read_text())
+        asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), **env_kwargs}
+        differ = sorted(k for k in asked if json.dumps(saved[k]) != json.dumps(asked[k]))
+        if differ:
+            raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    torch.set_num_threads(1)  # small networks: one thread is fastest here, and results do not depend on cores
+    run = {
+        "task": task,
+        "backend": backend,
+        "seed": seed,
+        "timesteps": timesteps,
+        **env_kwargs,
+        "config": config.to_dict(),
+        "versions": _versions(),
+    }
+    if checkpoint is None:
+        (out / "config.json").write_text(json.dumps(run, indent=1))
+    else:
+        run["timesteps"] = timesteps
+    venv = make_vec_env(config, task, backend, env_kwargs)
+    if checkpoint is None:
+        model = make_model(config, venv, task, env_kwargs, seed, out / "tb")
+    else:
+        # replay_buffer_class None: SB3 sets up the n-step buffer from n_steps again (load_replay_buffer
+        # then brings back its contents); the saved class would make it warn that n_steps is ignored
+        custom = {"replay_buffer_class": None}
+        model = DQN.load(checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom)
+        model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
+        model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+        model.exploration_schedule.episodes = checkpoint["log"]["episodes"]  # load() reinstalls SB3's own
+    model.mjcyl = {"task": task, "backend": backend, **env_kwargs, "config": config.name, "seed": seed}
+
+    epsilon = model.exploration_schedule
+    select_reward = config.select == "reward"
+    log = EpisodeLog(
+        out / "log.csv", epsilon, config.reward_scale, timesteps, out / "best.zip" if select_reward else None, progress
+    )
+    callbacks: dict = {"log": log}
+    if not select_reward:
+        eval_kwargs = {"task": task, "backend": backend, **env_kwargs}
+        callbacks["evaluation"] = Evaluation(
+            eval_kwargs, config.eval_freq, out / "best.zip", config.patience, log, out / "eval.csv"
+        )
+    keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
+    if checkpoint is not None:
+        log.restore(checkpoint["log"], checkpoint["timesteps"])
+        if "evaluation" in callbacks:
+            callbacks["evaluation"].restore(checkpoint["evaluation"], checkpoint["timesteps"])
+        keeper.last = checkpoint["checkpoint_last"]
+
+    start = time.perf_counter()
+    model.learn(
+        total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
+        callback=CallbackList([*callbacks.values(), keeper]),
+        reset_num_timesteps=checkpoint is None,
+        tb_log_name="dqn",
+    )
+    seconds = time.perf_counter() - start
+    save_atomic(model, out / "final.zip")
+    keeper.save()
+
+    from mjcyl import plots
+
+    plots.training_curve(
+        out / "log.csv", out / "eval.csv", out / "curve.png", f"DQN {config.name} on {task} ({backend}), seed {seed}"
+    )
+    summary = {
+        **{k: run[k] for k in ("task", "backend", "seed")},
+        "config": config.name,
+        "timesteps": model.num_timesteps,
+        "episodes": epsilon.episodes,
+        "wall_s": round(log.elapsed, 2),
+        "this_session_s": round(seconds, 2),
+        "steps_per_s": round((model.num_timesteps - (checkpoint or {}).get("timesteps", 0)) / seconds, 1),
+        "out": str(out),
+    }
+    if "evaluation" in callbacks:
+        summary["best"] = callbacks["evaluation"].best
+        summary["criterion"] = callbacks["evaluation"].criterion
+    else:
+        summary["best_mean_reward"] = log.best_reward
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    return summary
+
+
+def _versions() -> dict:
+    import mujoco
+    import stable_baselines3
+
+    import mjcyl
+
+    return {
+        "mjcyl": mjcyl.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    raise TypeError(f"not JSON serializable: {value!r}")

@@ -1,0 +1,88 @@
+"""Training speed: env steps/s of the training envs, and wall time and env steps to the criterion
+(the greedy policy beats the paper's DQN, mjcyl.paper) per task, config and seed.
+
+    python scripts/bench_train.py                          # fast, all tasks, seed 0
+    python scripts/bench_train.py --seeds 0 1 2 3 4        # the spread over seeds
+    python scripts/bench_train.py --configs paper --tasks h2v --seeds 0 1 2
+    python scripts/bench_train.py --envs-only              # just the env steps/s
+
+Each run writes its folder under --out (default runs/bench/); a table goes to stdout and, with
+--json FILE, every summary to FILE.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mjcyl.tasks import TASKS
+from mjcyl.training import get_config, train
+from mjcyl.training.train import make_vec_env
+
+
+def env_steps_per_second(config_name: str, backend: str, seconds: float = 3.0) -> float:
+    """Random actions through the config's training envs (no learning): the env side of the cost."""
+    config = get_config(config_name)
+    env_kwargs = {"mass": 0.020, "a": 0.034, "b": 0.026, "tau_max": 1e-3}
+    venv = make_vec_env(config, "h2v", backend, env_kwargs)
+    venv.seed(0)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        venv.step(rng.integers(0, 3, venv.num_envs))
+        steps += venv.num_envs
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", nargs="+", default=sorted(TASKS), choices=sorted(TASKS))
+    parser.add_argument("--configs", nargs="+", default=["fast"], choices=["fast", "paper"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0])
+    parser.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"])
+    parser.add_argument("--timesteps", type=int, help="override the configs' budgets")
+    parser.add_argument("--out", type=Path, default=Path("runs/bench"))
+    parser.add_argument("--json", type=Path, help="write every run's summary here")
+    parser.add_argument("--envs-only", action="store_true", help="only measure the envs' steps/s")
+    args = parser.parse_args()
+
+    print("env steps/s (random actions, no learning):")
+    for config in args.configs:
+        for backend in ("analytic", "mujoco"):
+            n = get_config(config).n_envs
+            print(f"  {config:<6} {backend:<9} {n:>3} envs  {env_steps_per_second(config, backend):>10,.0f}")
+    if args.envs_only:
+        return
+
+    summaries = []
+    header = f"{'config':<6} {'task':<4} {'seed':>4} {'criterion s':>11} {'at steps':>10} {'best ISE':>9} "
+    header += f"{'settle s':>8} {'wall s':>7} {'steps/s':>8}"
+    lines = [header]
+    for config in args.configs:
+        for task in args.tasks:
+            for seed in args.seeds:
+                out = args.out / f"{task}-{args.backend}-{config}-s{seed}"
+                s = train(task, args.backend, get_config(config), seed, args.timesteps, out, progress=False)
+                summaries.append(s)
+                crit = s.get("criterion")
+                best = s.get("best") or {}
+                settle = best.get("settling_time")
+                settle = float("nan") if settle is None else settle
+                lines.append(
+                    f"{config:<6} {task:<4} {seed:>4} {crit['wall_s'] if crit else 'never':>11} "
+                    f"{crit['timesteps'] if crit else '-':>10} {best.get('ise', float('nan')):>9.4f} "
+                    f"{settle:>8.2f} {s['wall_s']:>7.1f} {s['steps_per_s']:>8,.0f}"
+                )
+                print(lines[-1], flush=True)
+    print("\n".join(lines))
+    if args.json:
+        args.json.write_text(json.dumps(summaries, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()

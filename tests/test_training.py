@@ -1,0 +1,140 @@
+"""DQN training: the paper's ε schedule, best-model selection, resume after a kill, determinism, and a
+short run that learns."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import DQN
+
+from mjcyl.control.dqn import load_policy
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.rollout import rollout
+from mjcyl.training import FAST, PAPER, train
+from mjcyl.training.callbacks import EpisodeEpsilon
+
+# The fast config, shrunk so a test run takes seconds.
+TINY = FAST.replace(learning_starts=1000, eval_freq=2000, checkpoint_freq=4000, buffer_size=50_000, patience=-1)
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_epsilon_decays_per_episode_as_the_paper():
+    eps = EpisodeEpsilon(1.0, 0.05, 0.995)
+    values = []
+    for _ in range(1000):
+        values.append(eps(0.5))
+        eps.episodes += 1
+    assert values[0] == 1.0 and values[1] == pytest.approx(0.995) and values[100] == pytest.approx(0.995**100)
+    assert min(values) == 0.05 and values.index(0.05) == int(np.ceil(np.log(0.05) / np.log(0.995)))
+    with pytest.raises(ValueError):
+        EpisodeEpsilon(1.0, 0.05, 1.5)
+
+
+def test_paper_config_runs_its_schedule_and_keeps_the_best_training_episode(tmp_path):
+    """The paper's config on 12 short episodes: ε per episode in the log and in the model, and best.zip
+    is the model at the end of the episode with the highest mean reward."""
+    config = PAPER.replace(episode_steps=64, learning_starts=64, checkpoint_freq=10_000)
+    summary = train("h2v", config=config, timesteps=12 * 64, out=tmp_path, progress=False)
+    log = rows(tmp_path / "log.csv")
+    assert [int(r["episode"]) for r in log] == list(range(1, 13))
+    np.testing.assert_allclose([float(r["epsilon"]) for r in log], 0.995 ** np.arange(1, 13), rtol=1e-4)
+    final = DQN.load(tmp_path / "final.zip", device="cpu")
+    assert final.exploration_rate == pytest.approx(0.995**12)
+    best_row = max(log, key=lambda r: float(r["mean_reward"]))
+    best = DQN.load(tmp_path / "best.zip", device="cpu")
+    assert best.num_timesteps == int(best_row["timesteps"])
+    assert summary["best_mean_reward"] == pytest.approx(float(best_row["mean_reward"]), rel=1e-5)
+    config_used = json.loads((tmp_path / "config.json").read_text())
+    assert config_used["config"]["batch_size"] == 1024 and config_used["config"]["net_arch"] == [64, 64, 64]
+    assert (tmp_path / "curve.png").stat().st_size > 10_000 and any((tmp_path / "tb").rglob("events.*"))
+
+
+def test_evaluation_keeps_the_best_policy_by_the_metrics(tmp_path):
+    summary = train("v2h", config=TINY, timesteps=20_000, out=tmp_path, progress=False)
+    evals = rows(tmp_path / "eval.csv")
+    assert [int(r["timesteps"]) for r in evals] == list(range(2000, 20_001, 2000))
+    best = summary["best"]
+    ranked = sorted(evals, key=lambda r: (r["beats_paper"] != "1", float(r["ise"])))
+    assert best["ise"] == pytest.approx(float(ranked[0]["ise"]), rel=1e-5)
+    replay = rollout(
+        EllipticCylinderEnv(task="v2h", backend="analytic"), load_policy(tmp_path / "best.zip", "v2h", np.pi)
+    )
+    assert replay.metrics()["ise"] == pytest.approx(best["ise"], rel=1e-9)  # best.zip is that policy
+    meta = load_policy(tmp_path / "best.zip", "v2h", np.pi).meta
+    assert meta["task"] == "v2h" and meta["backend"] == "analytic" and meta["config"] == "fast" and meta["mass"] == 0.02
+
+
+def test_a_short_run_learns(tmp_path):
+    """From scratch, 60 k env steps (about 20 s) of the fast config on v2h cut the ISE of the greedy
+    policy several times below the untrained network's."""
+    summary = train("v2h", config=FAST.replace(patience=-1), timesteps=60_000, out=tmp_path, progress=False)
+    evals = [float(r["ise"]) for r in rows(tmp_path / "eval.csv")]
+    untrained = DQN("MlpPolicy", EllipticCylinderEnv(task="v2h", backend="analytic"), seed=0, device="cpu")
+    from mjcyl.control.dqn import DQNController
+
+    start = rollout(EllipticCylinderEnv(task="v2h", backend="analytic"), DQNController(untrained, np.pi)).metrics()
+    assert summary["best"]["ise"] < 0.25 * min(start["ise"], evals[0]), (start["ise"], evals)
+
+
+def test_same_seed_same_policy(tmp_path):
+    runs = [train("h2v", config=TINY, timesteps=3000, out=tmp_path / str(i), progress=False, seed=7) for i in (0, 1)]
+    other = train("h2v", config=TINY, timesteps=3000, out=tmp_path / "other", progress=False, seed=8)
+    params = [DQN.load(tmp_path / name / "final.zip", device="cpu").q_net.state_dict() for name in ("0", "1", "other")]
+    for key in params[0]:
+        assert torch.equal(params[0][key], params[1][key])
+    assert any(not torch.equal(params[0][k], params[2][k]) for k in params[0])
+    assert runs[0]["timesteps"] == runs[1]["timesteps"] == other["timesteps"] == 3008  # 16 envs: whole vector steps
+
+
+def test_resume_after_a_kill(tmp_path):
+    """Kill a run after its first checkpoint; --resume goes on from there, with its replay buffer, and
+    the log holds each episode once."""
+    code = (
+        "from mjcyl.training import TrainConfig, train;"
+        f"train('h2v', config={TINY!r}, timesteps=400_000, out={str(tmp_path)!r}, progress=False)"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.DEVNULL)
+    index = tmp_path / "checkpoint" / "checkpoint.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (index.is_file() and json.loads(index.read_text())["timesteps"] >= 8000):
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    saved = json.loads(index.read_text())
+    assert saved["timesteps"] >= 8000
+    killed_rows = len(rows(tmp_path / "log.csv"))
+
+    summary = train("h2v", config=TINY, timesteps=saved["timesteps"] + 8192, out=tmp_path, resume=True, progress=False)
+    log = rows(tmp_path / "log.csv")
+    episodes = [int(r["episode"]) for r in log]
+    assert episodes == list(range(1, len(log) + 1))  # rows after the checkpoint were dropped, then continued
+    assert [int(r["timesteps"]) for r in log] == sorted(int(r["timesteps"]) for r in log)
+    assert int(log[-1]["timesteps"]) > saved["timesteps"] and killed_rows > 0
+    final = DQN.load(tmp_path / "final.zip", device="cpu", custom_objects={"replay_buffer_class": None})
+    assert final.num_timesteps == summary["timesteps"] >= saved["timesteps"] + 8192
+    final.load_replay_buffer(next((tmp_path / "checkpoint").glob("ckpt-*")) / "replay.pkl")
+    # the whole run's transitions but the one of the step each checkpoint was taken at (a callback
+    # runs before SB3 stores its step): the buffer came back with the resumed run
+    assert final.replay_buffer.size() >= final.num_timesteps // 16 - 2
+    assert final.replay_buffer.n_steps == 3
+
+
+def test_cli_train_refuses_to_overwrite_and_to_resume_nothing(tmp_path):
+    cmd = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "h2v", "--out", str(tmp_path / "run")]
+    out = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "no checkpoint" in out.stderr and "Traceback" not in out.stderr
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "log.csv").write_text("episode\n")
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "already holds a run" in out.stderr
