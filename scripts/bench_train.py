@@ -49,6 +49,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/bench"))
     parser.add_argument("--json", type=Path, help="write every run's summary here")
     parser.add_argument("--envs-only", action="store_true", help="only measure the envs' steps/s")
+    parser.add_argument(
+        "--stop-at-criterion",
+        action="store_true",
+        help="patience 0: stop once the paper is beaten (time-to-criterion only)",
+    )
     args = parser.parse_args()
 
     print("env steps/s (random actions, no learning):")
@@ -67,7 +72,10 @@ def main() -> None:
         for task in args.tasks:
             for seed in args.seeds:
                 out = args.out / f"{task}-{args.backend}-{config}-s{seed}"
-                s = train(task, args.backend, get_config(config), seed, args.timesteps, out, progress=False)
+                cfg = get_config(config)
+                if args.stop_at_criterion and cfg.select == "metrics":
+                    cfg = cfg.replace(patience=0)
+                s = train(task, args.backend, cfg, seed, args.timesteps, out, progress=False)
                 summaries.append(s)
                 crit = s.get("criterion")
                 best = s.get("best") or {}

@@ -3,7 +3,9 @@ backends against the DP optimum and the paper's DQN.
 
     python scripts/ship_policy.py runs/h2v-analytic-fast-s0
 
-The copy drops what only training needs (Adam's moment estimates, the replay buffer's settings), so `mjcyl evaluate --controller dqn` loads it as it is. The evaluation table goes to stdout.
+The copy drops what only training needs (Adam's moment estimates, the replay buffer's settings,
+a separate copy of the target network's weights);
+`mjcyl evaluate --controller dqn` loads it as it is. The evaluation table goes to stdout.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ def ship(run: Path) -> Path:
     policy = model.policy
     policy.optimizer = policy.optimizer_class(policy.parameters(), **policy.optimizer_kwargs)  # empty state
     policy.optimizer.param_groups[0]["lr"] = model.learning_rate
+    for target, online in zip(policy.q_net_target.parameters(), policy.q_net.parameters(), strict=True):
+        target.data = online.data  # one storage: torch.save writes the weights once, not twice
     POLICIES.mkdir(exist_ok=True)
     path = POLICIES / f"{task}.zip"
     model.save(path)
@@ -46,9 +50,8 @@ def main() -> None:
             dp, _ = evaluate("dp", task=task, backend=backend, progress=False)
             rows.append((task, backend, dqn, dp))
         print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KiB) from {run}")
-    print(
-        f"{'task':<4} {'backend':<8} {'ISE':>7} {'ITSE':>7} {'settle s':>8} {'DP ISE':>7} {'ISE/DP':>6} paper (settle, ISE) beaten"
-    )
+    head = f"{'task':<4} {'backend':<8} {'ISE':>7} {'ITSE':>7} {'settle s':>8} {'DP ISE':>7} {'ISE/DP':>6}"
+    print(head + " paper (settle, ISE) beaten")
     for task, backend, dqn, dp in rows:
         paper = PAPER_RL[task]
         settle = "never" if dqn["settling_time"] is None else f"{dqn['settling_time']:.2f}"

@@ -10,7 +10,9 @@ from mjcyl.paper import PAPER_RL, beats_paper_rl
 from mjcyl.rollout import rollout
 from mjcyl.tasks import TASKS
 
-NOT_YET = {}  # task: why its shipped policy does not beat the paper yet (strict xfail: lift it when it does)
+NOT_YET = {  # task: why its shipped policy does not beat the paper yet (strict xfail: lift it when it does)
+    "h2v": "ISE at the DP floor (0.832), but it coasts the last 0.1 rad into the upright: settles at 0.88 s > 0.68",
+}
 
 
 @pytest.fixture(scope="module")

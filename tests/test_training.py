@@ -138,3 +138,14 @@ def test_cli_train_refuses_to_overwrite_and_to_resume_nothing(tmp_path):
     (tmp_path / "run" / "log.csv").write_text("episode\n")
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "already holds a run" in out.stderr
+
+
+def test_the_mujoco_backend_trains_on_the_same_problem(tmp_path):
+    """The MuJoCo envs go through a DummyVecEnv with the same exploring starts, floor and scale."""
+    summary = train("v2h", backend="mujoco", config=TINY, timesteps=4096, out=tmp_path, progress=False)
+    log = rows(tmp_path / "log.csv")
+    assert summary["timesteps"] == 4096 and len(log) == 16  # 16 envs, one 256-step episode each
+    assert all(float(r["mean_reward"]) >= TINY.reward_floor for r in log)
+    assert len({r["return"] for r in log}) > 1  # the exploring starts differ
+    assert rows(tmp_path / "eval.csv")[0]["ise"]
+    assert DQN.load(tmp_path / "best.zip", device="cpu").mjcyl["backend"] == "mujoco"

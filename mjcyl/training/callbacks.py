@@ -266,6 +266,6 @@ def _write_json_atomic(path: Path, data: dict) -> None:
 def _cell(value) -> str:
     if value is None:
         return ""
-    if isinstance(value, bool | np.bool_):
+    if isinstance(value, bool | np.bool_ | int | np.integer):
         return str(int(value))
     return f"{value:.6g}"

@@ -33,7 +33,7 @@ from mjcyl.training.callbacks import (
     read_checkpoint,
     save_atomic,
 )
-from mjcyl.training.config import TrainConfig
+from mjcyl.training.config import FAST, TrainConfig
 from mjcyl.training.features import TaskScaling
 from mjcyl.vec_env import AnalyticVecEnv, Starts
 
@@ -150,8 +150,6 @@ def train(
     **cylinder: float,
 ) -> dict:
     """Train a DQN on `task` and return a summary (also written to DIR/summary.json)."""
-    from mjcyl.training.config import FAST
-
     config = config or FAST
     get_task(task)
     if backend not in BACKENDS:
@@ -176,6 +174,8 @@ def train(
         differ = sorted(k for k in asked if json.dumps(saved[k]) != json.dumps(asked[k]))
         if differ:
             raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
+        if timesteps <= checkpoint["timesteps"]:
+            raise ValueError(f"--resume: the run already has {checkpoint['timesteps']} steps; ask for more --timesteps")
     out.mkdir(parents=True, exist_ok=True)
 
     torch.set_num_threads(1)  # small networks: one thread is fastest here, and results do not depend on cores
@@ -190,8 +190,6 @@ def train(
     }
     if checkpoint is None:
         (out / "config.json").write_text(json.dumps(run, indent=1))
-    else:
-        run["timesteps"] = timesteps
     venv = make_vec_env(config, task, backend, env_kwargs)
     if checkpoint is None:
         model = make_model(config, venv, task, env_kwargs, seed, out / "tb")
