@@ -91,7 +91,7 @@ FAST = TrainConfig(
     reward="normalized",  # paper: eq. 2 — its bands give holding the upright a large action gap, and a DP
     # on it (γ 0.99) is within 1-4 % of the least ISE on every task; "ise" has no gap near the target
     reward_floor=-10.0,  # measured: caps the penalties of fast, far states, which otherwise swamp the fit
-    # of the Q-values that matter; a DP on the capped reward has the same optimum (docs/training.md)
+    # of the Q-values that matter; a DP on the capped reward: ISE 0.865 on h2v, 0.851 uncapped
     reward_scale=0.1,  # measured: Q-values of order 1-20
     episode_steps=256,  # measured: short episodes from many starts; the time limit bootstraps
     explore_fraction=0.75,  # measured: exploring starts over the task's region are what finds the swing-up
