@@ -1,9 +1,13 @@
 """mjcyl: control of a rolling elliptical cylinder under a limited torque (MuJoCo + analytic)."""
 
-import gymnasium
+from mjcyl import gl
 
-from mjcyl.model import ContactOptions, Physics, load_model, load_spec, model_path
-from mjcyl.tasks import TASKS
+gl.choose()  # before anything imports mujoco: it binds its GL backend at import
+
+import gymnasium  # noqa: E402
+
+from mjcyl.model import ContactOptions, Physics, load_model, load_spec, model_path  # noqa: E402
+from mjcyl.tasks import TASKS  # noqa: E402
 
 __version__ = "0.1.0"
 ENV_ID = "mjcyl/EllipticCylinder-v0"

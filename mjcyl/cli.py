@@ -7,45 +7,82 @@ import math
 import sys
 from pathlib import Path
 
+from mjcyl import gl
+
 
 def _demo(args: argparse.Namespace) -> int:
-    """Roll both backends side by side under the same energy-pumping torque, printing their states."""
-    import gymnasium as gym
+    """The main job: the shipped DQN (DP where none is shipped) on a task, as a video, a phase
+    portrait and its metrics beside the paper's and the DP optimum's."""
+    from analytic import EllipticCylinder
+    from mjcyl import plots
+    from mjcyl.control import shipped_policy
+    from mjcyl.evaluate import comparison, evaluate
+    from mjcyl.paper import PAPER_RL, PAPER_SU
+    from mjcyl.render import render_video
 
-    import mjcyl
+    gl.check()  # before the work: no GL is a one-line error, not one after a minute
+    try:
+        shipped_policy(args.task)
+        controller, label = "dqn", "DQN (shipped policy)"
+    except FileNotFoundError:
+        controller, label = "dp", "DP (no DQN shipped)"
+    result, traj = evaluate(controller, task=args.task, backend=args.backend)
+    optimum = result if controller == "dp" else evaluate("dp", task=args.task, backend=args.backend)[0]
+    out = Path(args.out_dir)
+    cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
+    video = render_video(traj, cylinder, result["tau_max"], out / "demo.mp4")
+    title = f"{label}, {args.task} ({args.backend}): ISE {result['ise']:.3f} rad² s"
+    phase = plots.phase(traj, out / "demo_phase.png", title)
 
-    envs = {name: gym.make(mjcyl.ENV_ID, task=args.task, backend=name).unwrapped for name in ("analytic", "mujoco")}
-    obs = {name: env.reset(seed=0)[0] for name, env in envs.items()}
     print(
-        f"task {args.task}: theta0 {envs['mujoco'].theta0:.4f} -> theta_ref {envs['mujoco'].theta_ref:.4f} rad, "
-        f"tau_max {envs['mujoco'].tau_max:g} N m"
+        f"{args.task} on the {args.backend} backend: m {1e3 * result['mass']:g} g, a {1e3 * result['a']:g} mm, "
+        f"b {1e3 * result['b']:g} mm, tau_max {result['tau_max']:g} N m, "
+        f"theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad"
     )
-    cylinder = envs["mujoco"].cylinder
-    target = cylinder.potential_energy(envs["mujoco"].theta_ref)
-    print("torque: +-tau_max along omega while the energy E is below V(theta_ref), then 0 (coast)")
+    rows = [(label, result), (f"DP optimum ({args.backend})", optimum)]
+    rows += [
+        ("paper's RL (DQN)", PAPER_RL[args.task]._asdict()),
+        ("paper's SU (swing-up + LQR)", PAPER_SU[args.task]._asdict()),
+    ]
+    print(comparison(rows))
     print(
-        f"{'t [s]':>6} {'theta analytic':>15} {'theta mujoco':>13} {'diff [rad]':>11} {'omega [rad/s]':>14} "
-        f"{'x [mm]':>8} {'z [mm]':>7} {'slip [um]':>10}"
+        f"wrote {video['path']}: {video['seconds']:.1f} s, {video['frames']} frames at {video['fps']:g} fps, "
+        f"{video['width']} x {video['height']} (the cylinder seen along its axis; the faint stripe marks the target "
+        "orientation; top left t, theta, theta_ref, tau; bottom the torque bar)"
     )
-    worst = 0.0
-    for step in range(1, round(args.seconds / 0.01) + 1):
-        for name, env in envs.items():
-            theta, omega = float(obs[name][0]), float(obs[name][1])
-            pumping = cylinder.energy(theta, omega) < target
-            action = (2 if omega >= 0 else 0) if pumping else 1
-            obs[name], _, _, _, info = env.step(action)
-            if name == "mujoco":
-                mj = info
-        diff = float(obs["mujoco"][0]) - float(obs["analytic"][0])
-        worst = max(worst, abs(diff))
-        if step % 20 == 0:
-            print(
-                f"{mj['time']:6.2f} {obs['analytic'][0]:15.4f} {obs['mujoco'][0]:13.4f} {diff:11.2e} "
-                f"{mj['omega']:14.3f} {1e3 * mj['x']:8.2f} {1e3 * mj['z']:7.3f} {1e6 * mj['slip']:10.2f}"
-            )
+    print(f"wrote {phase.resolve()}: the phase portrait (theta, omega), colored by time")
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from analytic import EllipticCylinder
+    from mjcyl.evaluate import evaluate, table
+    from mjcyl.render import render_video
+
+    gl.check()
+    result, traj = evaluate(
+        args.controller,
+        task=args.task,
+        backend=args.backend,
+        policy=args.policy,
+        action_type=args.action_type,
+        **_cylinder(args),
+    )
+    cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
+    video = render_video(
+        traj,
+        cylinder,
+        result["tau_max"],
+        args.out,
+        fps=args.fps,
+        seconds=args.seconds,
+        width=args.width,
+        height=args.height,
+    )
+    print(table(result))
     print(
-        f"max |theta_mujoco - theta_analytic| over {args.seconds:g} s: {worst:.2e} rad "
-        "(the loop is closed on each backend's own state, so the two drift apart once they disagree)"
+        f"wrote {video['path']}: {video['seconds']:.2f} s, {video['frames']} frames at {video['fps']:g} fps, "
+        f"{video['width']} x {video['height']}, rendered at {video['render_fps']:.0f} frames/s"
     )
     return 0
 
@@ -112,6 +149,14 @@ def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tau-max", type=_positive, help="torque limit, N m (default 1e-3)")
 
 
+def _add_action_type_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--action-type",
+        choices=["continuous", "discrete"],
+        help="default: su continuous (as the paper), dp and dqn discrete",
+    )
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
@@ -131,9 +176,12 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="roll both backends side by side and print their states")
+    demo = sub.add_parser(
+        "demo", help="the main job: the shipped DQN on h2v (MuJoCo) as demo.mp4, demo_phase.png and its metrics"
+    )
     demo.add_argument("--task", default="h2v", choices=sorted(TASKS))
-    demo.add_argument("--seconds", type=float, default=3.0, help="simulated time (default 3 s)")
+    demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
+    demo.add_argument("--out-dir", default=".", help="where demo.mp4 and demo_phase.png go (default: here)")
 
     ev = sub.add_parser("evaluate", help="run a controller for one episode and print the paper's metrics")
     ev.add_argument("--controller", required=True, choices=["dqn", "su", "dp"])
@@ -141,13 +189,22 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--task", default="h2v", choices=sorted(TASKS))
     ev.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
     _add_cylinder_options(ev)
-    ev.add_argument(
-        "--action-type",
-        choices=["continuous", "discrete"],
-        help="default: su continuous (as the paper), dp and dqn discrete",
-    )
+    _add_action_type_option(ev)
     ev.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     ev.add_argument("--plot", metavar="DIR", help="write θ(t)/τ(t) and phase-portrait PNGs into DIR")
+
+    rd = sub.add_parser("render", help="run a controller for one episode and write an MP4 of it")
+    rd.add_argument("--controller", required=True, choices=["dqn", "su", "dp"])
+    rd.add_argument("--policy", help="DQN policy .zip (default: the one shipped for the task)")
+    rd.add_argument("--task", default="h2v", choices=sorted(TASKS))
+    rd.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
+    rd.add_argument("--out", default="rollout.mp4", help="the MP4 to write (default rollout.mp4)")
+    rd.add_argument("--seconds", type=_positive, help="span shown (default: the manoeuvre and a hold, >= 3 s)")
+    rd.add_argument("--fps", type=_positive, default=30.0, help="frames per second of video, real time (default 30)")
+    rd.add_argument("--width", type=_positive_int, default=640, help="pixels (default 640)")
+    rd.add_argument("--height", type=_positive_int, default=480, help="pixels (default 480)")
+    _add_cylinder_options(rd)
+    _add_action_type_option(rd)
 
     tr = sub.add_parser("train", help="train a DQN on a task (stable-baselines3)")
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS))
@@ -160,16 +217,11 @@ def main(argv: list[str] | None = None) -> int:
     _add_cylinder_options(tr)
 
     args = parser.parse_args(argv)
+    if getattr(args, "policy", None) and args.controller != "dqn":
+        parser.error("--policy is for --controller dqn")
+    commands = {"demo": _demo, "evaluate": _evaluate, "render": _render, "train": _train}
     try:
-        if args.command == "demo":
-            if not (math.isfinite(args.seconds) and args.seconds > 0):
-                parser.error("--seconds must be > 0")
-            return _demo(args)
-        if args.command == "train":
-            return _train(args)
-        if args.policy and args.controller != "dqn":
-            parser.error("--policy is for --controller dqn")
-        return _evaluate(args)
+        return commands[args.command](args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
         print(f"mjcyl {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -68,11 +68,12 @@ class EllipticCylinderEnv(gym.Env):
     ## Arguments
     task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), mass (kg), a, b (m),
     tau_max (N m), reward ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"),
-    render_mode (None; rendering comes later), theta0 and theta_ref (rad; override the task's),
-    episode_steps (2048).
+    render_mode (None | "rgb_array": render() returns the picture of mjcyl.render), theta0 and
+    theta_ref (rad; override the task's), episode_steps (2048), width and height (pixels of the
+    picture, 640 x 480).
     """
 
-    metadata: ClassVar[dict] = {"render_modes": [], "render_fps": round(1 / CONTROL_DT)}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
 
     def __init__(
         self,
@@ -88,6 +89,8 @@ class EllipticCylinderEnv(gym.Env):
         theta0: float | None = None,
         theta_ref: float | None = None,
         episode_steps: int = EPISODE_STEPS,
+        width: int = 640,
+        height: int = 480,
     ) -> None:
         spec = get_task(task)
         if backend not in BACKENDS:
@@ -96,8 +99,8 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
         if action_type not in ACTION_TYPES:
             raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported yet; valid: [None]")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None, 'rgb_array']")
         check_parameters(mass=mass, a=a, b=b, tau_max=tau_max)
         if not (isinstance(episode_steps, int) and episode_steps > 0):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
@@ -108,6 +111,9 @@ class EllipticCylinderEnv(gym.Env):
 
         self.task, self.reward_name, self.action_type = task, reward, action_type
         self.render_mode = render_mode
+        self.width, self.height = width, height
+        self._renderer = None  # made on the first render()
+        self._tau = 0.0  # the torque last applied, for the picture
         self.episode_steps = episode_steps
         self.cylinder = EllipticCylinder(mass, a, b)
         if backend == "mujoco":
@@ -137,6 +143,7 @@ class EllipticCylinderEnv(gym.Env):
         theta = _finite("theta0", options.get("theta0", self.theta0))
         omega = _finite("omega0", options.get("omega0", 0.0))
         self.backend.reset(theta, omega)
+        self._tau = 0.0
         self._steps = 0
         self._diverged = False
         self._obs = self._observation()
@@ -147,6 +154,7 @@ class EllipticCylinderEnv(gym.Env):
             raise RuntimeError("the episode diverged; call reset() before step()")
         tau = self.torque(action)
         self.backend.step(tau)
+        self._tau = tau
         self._steps += 1
         truncated = self._steps >= self.episode_steps
         if self.backend.diverged():
@@ -162,6 +170,23 @@ class EllipticCylinderEnv(gym.Env):
         info = self._info(tau)
         info.update({name: float(value) for name, value in terms.items()})
         return self._obs.copy(), float(reward), False, truncated, info
+
+    def render(self):
+        """rgb_array: the cylinder seen along its axis, an (height, width, 3) uint8 array (mjcyl.render)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from mjcyl.render import Renderer
+
+            self._renderer = Renderer(self.cylinder, self.tau_max, self.theta_ref, self.width, self.height)
+        b = self.backend
+        return self._renderer.frame(b.theta, b.x, b.z, b.time, self._tau)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     # -- helpers -----------------------------------------------------------------------------
     def torque(self, action) -> float:

@@ -69,3 +69,22 @@ def table(result: dict) -> str:
     if result["diverged"]:
         lines.append("  the episode diverged (non-finite state or |omega| > 1000 rad/s)")
     return "\n".join(lines)
+
+
+def comparison(rows: list[tuple[str, dict]]) -> str:
+    """Rows of (label, metrics) side by side: ISE, ITSE and settling time; None prints as '–'
+    (the paper gives no ISE for v2v and v2h) or 'never' (settling)."""
+    columns = (
+        ("ise", "ISE [rad² s]", "{:.3f}"),
+        ("itse", "ITSE [rad² s²]", "{:.3f}"),
+        ("settling_time", "settling [s]", "{:.2f}"),
+    )
+    width = max(len(label) for label, _ in rows) + 2
+    lines = [" " * width + "".join(f"{head:>16}" for _, head, _ in columns)]
+    for label, metrics in rows:
+        cells = []
+        for key, _, fmt in columns:
+            value = metrics.get(key)
+            cells.append(fmt.format(value) if value is not None else ("never" if key == "settling_time" else "–"))
+        lines.append(f"{label:<{width}}" + "".join(f"{cell:>16}" for cell in cells))
+    return "\n".join(lines)

@@ -19,6 +19,14 @@ PAPER_RL: dict[str, Reported] = {
     "v2h": Reported(0.83, None, None),
 }
 
+# The paper's swing-up + LQR ("swing-up" columns of the same tables).
+PAPER_SU: dict[str, Reported] = {
+    "v2v": Reported(0.72, None, None),
+    "h2v": Reported(1.45, 3.09, 1.86),
+    "h2h": Reported(2.43, 12.87, 8.10),
+    "v2h": Reported(1.20, None, None),
+}
+
 
 def beats_paper_rl(task: str, metrics: dict) -> bool:
     """Settles no later than the paper's DQN, and with no larger ISE where the paper gives one."""

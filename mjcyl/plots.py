@@ -1,5 +1,6 @@
 """Headless matplotlib figures: an episode's θ(t) and τ(t) (paper Fig. 11/12) and phase portrait
-(Fig. 9/13), and a training curve (Fig. 7)."""
+(Fig. 9/13), a training curve (Fig. 7), the reward heatmaps (Fig. 6) and a grid of θ(t) over
+parameter sets (Fig. 8)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ matplotlib.use("Agg")  # headless: no display on CI or servers
 import matplotlib.pyplot as plt
 import numpy as np
 
+from mjcyl import rewards
 from mjcyl.rollout import Trajectory
+from mjcyl.tasks import get_task
 
 
 def response(traj: Trajectory, path: Path, title: str = "") -> Path:
@@ -28,14 +31,14 @@ def response(traj: Trajectory, path: Path, title: str = "") -> Path:
     ax_tau.set_xlabel("t [s]")
     for ax in (ax_theta, ax_tau):
         ax.grid(alpha=0.3)
-    ax_tau.set_xlim(0.0, _transient_end(traj))
+    ax_tau.set_xlim(0.0, traj.manoeuvre_end())
     return _save(fig, path)
 
 
 def phase(traj: Trajectory, path: Path, title: str = "") -> Path:
-    """The phase portrait (θ, ω) of the manoeuvre (see _transient_end), colored by time, θ_ref dashed."""
+    """The phase portrait (θ, ω) of the manoeuvre (see Trajectory.manoeuvre_end), colored by time, θ_ref dashed."""
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    shown = traj.t <= _transient_end(traj) + 1e-9
+    shown = traj.t <= traj.manoeuvre_end() + 1e-9
     theta, omega, t = traj.theta[shown], traj.omega[shown], traj.t[shown]
     points = ax.scatter(theta, omega, c=t, s=4, cmap="viridis")
     ax.plot(theta, omega, lw=0.4, color="0.6", zorder=0)
@@ -76,18 +79,54 @@ def training_curve(log_csv: Path, eval_csv: Path, path: Path, title: str = "", w
     return _save(fig, path)
 
 
+def reward_heatmaps(path: Path, task: str = "h2v", names=("basic", "normalized"), omega_max: float = 10.0) -> Path:
+    """The rewards over (θ, ω) at τ = 0, one panel each (paper Fig. 6: eq. 1 and eq. 2 on h2v),
+    over θ0 … θ_ref widened by half the distance on each side."""
+    spec = get_task(task)
+    span = abs(spec.theta_ref - spec.theta0)
+    lo, hi = min(spec.theta0, spec.theta_ref) - span / 2, max(spec.theta0, spec.theta_ref) + span / 2
+    theta, omega = np.meshgrid(np.linspace(lo, hi, 601), np.linspace(-omega_max, omega_max, 401))
+    fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4.5), constrained_layout=True, squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        value, _ = rewards.REWARDS[name](theta, omega, 0.0, spec.theta_ref, spec.theta0)
+        mesh = ax.pcolormesh(theta, omega, value, cmap="viridis", shading="auto")
+        ax.axvline(spec.theta_ref, ls="--", color="tab:red", lw=1, label="θ_ref")
+        fig.colorbar(mesh, ax=ax, label="reward")
+        ax.set_xlabel("θ [rad]")
+        ax.set_ylabel("ω [rad/s]")
+        ax.set_title(f"{name} ({task}, τ = 0)")
+        ax.legend(loc="upper right")
+    return _save(fig, path)
+
+
+def theta_grid(panels: list[tuple[str, Trajectory]], path: Path, title: str = "", columns: int = 4) -> Path:
+    """θ(t) of several runs (e.g. over parameter sets, paper Fig. 8), one panel each, θ_ref dashed,
+    each over its manoeuvre (Trajectory.manoeuvre_end)."""
+    if not panels:
+        raise ValueError("theta_grid needs at least one (label, trajectory)")
+    columns = min(columns, len(panels))
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.6 * rows), constrained_layout=True, squeeze=False)
+    for ax, (label, traj) in zip(axes.flat, panels, strict=False):
+        shown = traj.t <= traj.manoeuvre_end() + 1e-9
+        ax.plot(traj.t[shown], traj.theta[shown], lw=1.2)
+        ax.axhline(traj.theta_ref, ls="--", color="tab:red", lw=1)
+        ax.set_title(label, fontsize=10)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("θ [rad]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
 def _read_csv(path: Path) -> list[dict]:
     if not Path(path).is_file():
         return []
     with Path(path).open(newline="") as f:
         return list(csv.DictReader(f))
-
-
-def _transient_end(traj: Trajectory) -> float:
-    """Show the manoeuvre, not 20 s of holding: twice the settling time, at least 3 s."""
-    settle = traj.metrics()["settling_time"]
-    end = traj.t[-1] if settle is None else max(3.0, 2.0 * settle)
-    return float(min(end, traj.t[-1]))
 
 
 def _save(fig, path: Path) -> Path:
@@ -98,4 +137,4 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-__all__ = ["phase", "response", "training_curve"]
+__all__ = ["phase", "response", "reward_heatmaps", "theta_grid", "training_curve"]

@@ -13,12 +13,15 @@ from mjcyl.metrics import episode_metrics
 
 @dataclass
 class Trajectory:
-    """States at the control rate, n = 0 … N; tau[n] is the torque held over step n (N values)."""
+    """States at the control rate, n = 0 … N; tau[n] is the torque held over step n (N values);
+    x, z the center [m]."""
 
     t: np.ndarray
     theta: np.ndarray
     omega: np.ndarray
     tau: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
     theta_ref: float
     theta0: float
     diverged: bool = False
@@ -26,6 +29,13 @@ class Trajectory:
 
     def metrics(self) -> dict:
         return episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT)
+
+    def manoeuvre_end(self) -> float:
+        """The span worth showing [s]: twice the settling time, at least 3 s (all of it if it
+        never settles) — the manoeuvre and a hold, not 20 s of holding."""
+        settle = self.metrics()["settling_time"]
+        end = self.t[-1] if settle is None else max(3.0, 2.0 * settle)
+        return float(min(end, self.t[-1]))
 
 
 def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None = 0) -> Trajectory:
@@ -36,6 +46,7 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
     _, info = env.reset(seed=seed)
     controller.reset()
     theta, omega, tau, infos = [info["theta"]], [info["omega"]], [], []
+    x, z = [info["x"]], [info["z"]]
     truncated = False
     while not truncated:
         action = controller(theta[-1], omega[-1])
@@ -48,12 +59,16 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
             break
         theta.append(info["theta"])
         omega.append(info["omega"])
+        x.append(info["x"])
+        z.append(info["z"])
     n = len(theta)
     return Trajectory(
         t=CONTROL_DT * np.arange(n),
         theta=np.array(theta),
         omega=np.array(omega),
         tau=np.array(tau[: n - 1]),
+        x=np.array(x),
+        z=np.array(z),
         theta_ref=env.theta_ref,
         theta0=env.theta0,
         diverged=bool(infos and infos[-1]["diverged"]),

@@ -15,7 +15,8 @@
 
   <visual>
     <global offwidth="1280" offheight="960"/>
-    <quality shadowsize="4096"/>
+    <!-- No multisampling offscreen: in software GL it costs half the frame rate. -->
+    <quality shadowsize="2048" offsamples="0"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
   </visual>
 
@@ -29,9 +30,12 @@
   </default>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" width="512" height="512"
-             rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.77" mark="edge" markrgb="0.55 0.57 0.6"/>
-    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0.05"/>
+    <texture name="sky" type="skybox" builtin="gradient" width="64" height="64"
+             rgb1="0.93 0.95 0.98" rgb2="0.62 0.68 0.76"/>
+    <!-- 1 cm squares: two checks per texture, 50 textures per meter. -->
+    <texture name="grid" type="2d" builtin="checker" width="256" height="256"
+             rgb1="0.86 0.87 0.89" rgb2="0.8 0.81 0.84" mark="edge" markrgb="0.55 0.57 0.6"/>
+    <material name="floor" texture="grid" texrepeat="50 50" texuniform="true"/>
     <material name="body" rgba="0.16 0.42 0.75 1" specular="0.3" shininess="0.4"/>
     <material name="stripe" rgba="0.98 0.78 0.1 1" emission="0.3"/>
     <!-- Unit 64-gon prism (radius 1, z in [-1, 1]); its scale (a, b, L/2) makes it elliptical. -->
@@ -56,7 +60,10 @@
       <!-- Orientation stripe on the camera-side end face, from the center along +a. -->
       <geom name="stripe" class="visual" type="box" size="0.016 0.0004 0.0018"
             pos="0.017 -0.0202 0" material="stripe"/>
-      <camera name="side" mode="track" pos="0 -0.3 0" xyaxes="1 0 0 0 0 1" fovy="25"/>
+      <!-- Along the axis from the stripe's side, 0.3 m off, turned 20 degrees and lifted 7 so
+           the curved side and the floor show. -->
+      <camera name="side" mode="track" pos="-0.1018 -0.2798 0.0366"
+              xyaxes="0.9397 -0.342 0 0.0417 0.1145 0.9925" fovy="25"/>
     </body>
   </worldbody>
 

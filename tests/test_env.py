@@ -36,6 +36,15 @@ def test_check_env_gymnasium_and_sb3(task, backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_check_env_with_rgb_array_rendering(backend):
+    env = make(task="h2v", backend=backend, render_mode="rgb_array", width=64, height=48).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(env)  # includes the render checks
+    env.close()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_same_seed_same_trajectory_and_finite(task, backend):
     def run():
@@ -125,7 +134,7 @@ def test_divergence_truncates_and_says_so(backend):
         ({"backend": "bullet"}, "valid: \\['mujoco', 'analytic'\\]"),
         ({"reward": "dense"}, "valid: \\['basic', 'ise', 'normalized'\\]"),
         ({"action_type": "box"}, "valid: \\['discrete', 'continuous'\\]"),
-        ({"render_mode": "human"}, "render_mode"),
+        ({"render_mode": "ansi"}, "render_mode"),
         ({"theta0": 1.0, "theta_ref": 1.0}, "differ"),
     ],
 )

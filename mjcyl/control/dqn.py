@@ -54,10 +54,17 @@ def load_policy(path: str | Path, task: str, theta_ref: float) -> DQNController:
     from stable_baselines3 import DQN
 
     try:
-        model = DQN.load(path, device="cpu", custom_objects=INFERENCE_ONLY)
+        with warnings.catch_warnings():
+            # Shipped policies leave out the optimizer state (it is for training on); SB3 takes
+            # that for a file of SB3 < 2.4 and says so. Nothing is missing for playing them.
+            warnings.filterwarnings("ignore", message="You are probably loading a DQN model saved with SB3")
+            model = DQN.load(path, device="cpu", custom_objects=INFERENCE_ONLY)
     except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
         raise ValueError(f"{str(path)!r} is not a stable-baselines3 DQN policy: {exc}") from None
     controller = DQNController(model, theta_ref, path)
+    # One torch thread: one observation through a 256 x 256 MLP takes tens of µs on one, but
+    # milliseconds when its threads wait for a core that other work holds.
+    torch.set_num_threads(1)
     trained = controller.meta.get("task")
     if trained is not None and trained != task:
         warnings.warn(f"policy {str(path)!r} was trained for task {trained!r}, not {task!r}", stacklevel=2)

@@ -1,0 +1,262 @@
+"""Offscreen pictures of the cylinder, and MP4 videos of a trajectory.
+
+Both backends are drawn the same way: a render-only copy of models/ellipse.xml is posed from the
+state (θ, x, z) and drawn through the model's `side` camera. The camera follows the body along x
+at a fixed height (the XML's track mode would also follow z, which bobs by a − b as it rolls). On
+top: a faint stripe where the orientation stripe points at θ_ref, a blob shadow (real shadow maps
+cost half the frame rate in software GL), and a HUD of t, θ, θ_ref and τ with a torque bar.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from analytic import EllipticCylinder
+from mjcyl import gl
+from mjcyl.env import CONTROL_DT
+from mjcyl.model import Physics, load_model
+from mjcyl.rollout import Trajectory
+
+WIDTH, HEIGHT = 640, 480
+FPS = 30
+TARGET_RGBA = (0.98, 0.78, 0.1, 0.35)  # the stripe's color, faint
+SHADOW_RGBA = (0.0, 0.0, 0.0, 0.25)
+BAR_WIDTH, BAR_HEIGHT = 0.3, 0.025  # torque bar, as fractions of the frame
+
+
+class Renderer:
+    """Draws a cylinder at a given state. `frame(...)` returns an (height, width, 3) uint8 array."""
+
+    def __init__(
+        self,
+        cylinder: EllipticCylinder,
+        tau_max: float,
+        theta_ref: float,
+        width: int = WIDTH,
+        height: int = HEIGHT,
+    ) -> None:
+        if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
+            raise ValueError(f"width and height must be ints >= 16 pixels, got {width!r} x {height!r}")
+        if width % 2 or height % 2:
+            raise ValueError(f"width and height must be even (H.264 video), got {width} x {height}")
+        gl.check()
+        self.cylinder, self.tau_max, self.theta_ref = cylinder, tau_max, float(theta_ref)
+        self.width, self.height = width, height
+        model = load_model(cylinder.mass, cylinder.a, cylinder.b, tau_max)
+        model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+        model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+        self.physics = Physics(model)
+        self._context = mujoco.GLContext(width, height)
+        self._context.make_current()
+        self._mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._mjr)
+        self._scene = mujoco.MjvScene(model, maxgeom=64)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self._option = mujoco.MjvOption()
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = model.camera("side").id
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        stripe = model.geom("stripe")
+        self._stripe = (np.array(stripe.size), np.array(stripe.pos))
+        # The camera's height above the plane with the cylinder at rest on its minor axis.
+        self.physics.set_state(0.0, 0.0, 0.0, cylinder.b, 0.0, 0.0)
+        self._camera_z = float(self.physics.data.cam_xpos[self._camera.fixedcamid, 2])
+        self.frame(0.0, 0.0, cylinder.b, 0.0, 0.0)  # the first draw differs by a shade (floor texture setup)
+
+    def frame(self, theta: float, x: float, z: float, time: float, tau: float) -> np.ndarray:
+        """The picture of the cylinder at angle θ [rad] with its center at (x, z) [m], labelled
+        with the time [s] and the torque τ [N m] applied."""
+        self._context.make_current()
+        physics, data = self.physics, self.physics.data
+        physics.set_state(theta, 0.0, x, z, 0.0, 0.0)
+        camera = self._camera.fixedcamid
+        data.cam_xpos[camera, 2] = self._camera_z  # follow x only
+        mujoco.mjv_updateScene(
+            physics.model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
+        self._add_target_marker(x, z)
+        self._add_shadow(x)
+        mujoco.mjr_render(self._viewport, self._scene, self._mjr)
+        self._draw_hud(theta, time, tau)
+        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)
+        return np.flipud(self._pixels).copy()
+
+    def close(self) -> None:
+        if self._context is not None:
+            self._mjr.free()
+            self._context.free()
+            self._context = None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- scene additions ---------------------------------------------------------------------
+    def _add_geom(self, kind: int, size, pos, mat, rgba) -> None:
+        scene = self._scene
+        if scene.ngeom >= scene.maxgeom:
+            return
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            geom,
+            kind,
+            np.asarray(size, float),
+            np.asarray(pos, float),
+            np.asarray(mat, float).ravel(),
+            np.asarray(rgba, np.float32),
+        )
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1
+
+    def _add_target_marker(self, x: float, z: float) -> None:
+        """The stripe as it would lie at θ_ref, a hair in front of the end face."""
+        size, pos = self._stripe
+        rotation = _rotation_y(self.theta_ref)
+        center = np.array([x, 0.0, z])
+        offset = rotation @ np.array([pos[0], pos[1] - 0.0006, pos[2]])
+        self._add_geom(mujoco.mjtGeom.mjGEOM_BOX, size, center + offset, rotation, TARGET_RGBA)
+
+    def _add_shadow(self, x: float) -> None:
+        """A flat dark ellipse on the floor under the center."""
+        half_length = self.physics.model.geom("collision").size[1]
+        size = [0.8 * self.cylinder.a, 1.1 * half_length, 1e-4]
+        self._add_geom(mujoco.mjtGeom.mjGEOM_ELLIPSOID, size, [x, 0.0, 2e-4], np.eye(3), SHADOW_RGBA)
+
+    def _draw_hud(self, theta: float, time: float, tau: float) -> None:
+        mujoco.mjr_overlay(
+            mujoco.mjtFont.mjFONT_NORMAL,
+            mujoco.mjtGridPos.mjGRID_TOPLEFT,
+            self._viewport,
+            "time\nangle\ntarget\ntorque",
+            f"{time:6.2f} s\n{theta:+7.3f} rad\n{self.theta_ref:+7.3f} rad\n{1e3 * tau:+6.2f} mN m",
+            self._mjr,
+        )
+        # The torque bar: a track, a tick at zero, and a fill from zero to τ/τ_max.
+        w, h = round(BAR_WIDTH * self.width), max(6, round(BAR_HEIGHT * self.height))
+        left, bottom = (self.width - w) // 2, round(0.04 * self.height)
+        mujoco.mjr_rectangle(mujoco.MjrRect(left, bottom, w, h), 0.15, 0.15, 0.15, 0.55)
+        fill = max(-1.0, min(1.0, tau / self.tau_max)) * (w // 2)
+        start = left + w // 2 + min(0, round(fill))
+        if round(abs(fill)) > 0:
+            color = (0.2, 0.75, 0.3) if fill > 0 else (0.85, 0.3, 0.25)
+            mujoco.mjr_rectangle(mujoco.MjrRect(start, bottom, round(abs(fill)), h), *color, 0.95)
+        mujoco.mjr_rectangle(mujoco.MjrRect(left + w // 2 - 1, bottom - 3, 2, h + 6), 1.0, 1.0, 1.0, 0.9)
+        mujoco.mjr_overlay(
+            mujoco.mjtFont.mjFONT_NORMAL,
+            mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
+            mujoco.MjrRect(left - 90, bottom - 4, 90, h + 8),
+            "torque",
+            "",
+            self._mjr,
+        )
+
+
+def trajectory_frames(
+    renderer: Renderer, traj: Trajectory, fps: float = FPS, seconds: float | None = None
+) -> Iterator[np.ndarray]:
+    """Real-time frames of a trajectory: round(seconds · fps) of them (default: all of it), each
+    showing the control step nearest its time and the torque held over that step."""
+    end = traj.t[-1] if seconds is None else min(float(seconds), traj.t[-1])
+    last = len(traj.t) - 1
+    for k in range(max(1, round(end * fps))):
+        n = min(round(k / fps / CONTROL_DT), last)
+        tau = traj.tau[min(n, len(traj.tau) - 1)] if len(traj.tau) else 0.0
+        yield renderer.frame(traj.theta[n], traj.x[n], traj.z[n], traj.t[n], tau)
+
+
+def frame_count(traj: Trajectory, fps: float = FPS, seconds: float | None = None) -> int:
+    """How many frames trajectory_frames() yields."""
+    end = traj.t[-1] if seconds is None else min(float(seconds), traj.t[-1])
+    return max(1, round(end * fps))
+
+
+def render_video(
+    traj: Trajectory,
+    cylinder: EllipticCylinder,
+    tau_max: float,
+    path: str | Path,
+    fps: float = FPS,
+    seconds: float | None = None,
+    width: int = WIDTH,
+    height: int = HEIGHT,
+    progress: bool = True,
+) -> dict:
+    """Render a trajectory to an MP4 in real time; `seconds` defaults to Trajectory.manoeuvre_end().
+    Returns what was written: path, frames, seconds, fps, width, height, render_fps."""
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be > 0, got {fps!r}")
+    if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be > 0, got {seconds!r}")
+    seconds = traj.manoeuvre_end() if seconds is None else seconds
+    total = frame_count(traj, fps, seconds)
+    start = time.perf_counter()
+    with Renderer(cylinder, tau_max, traj.theta_ref, width, height) as renderer:
+        frames = trajectory_frames(renderer, traj, fps, seconds)
+        if progress:
+            from tqdm import tqdm
+
+            frames = tqdm(frames, total=total, unit="frame", desc="render", leave=False)
+        count = write_video(path, frames, fps)
+    wall = time.perf_counter() - start
+    return {
+        "path": str(Path(path).resolve()),
+        "frames": count,
+        "seconds": count / fps,
+        "fps": fps,
+        "width": width,
+        "height": height,
+        "render_fps": count / wall,
+    }
+
+
+def _rotation_y(angle: float) -> np.ndarray:
+    """MuJoCo's rotation about +y (the hinge `roll`): body x goes to (cos, 0, −sin)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS) -> int:
+    """Encode frames as H.264 MP4 (imageio-ffmpeg's bundled ffmpeg); returns the frame count."""
+    import imageio_ffmpeg
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError("no frames to write")
+    height, width = first.shape[:2]
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (width, height),
+        fps=fps,
+        codec="libx264",
+        quality=8,  # crf 10: sharp edges on flat colors, still about 1 MB per minute
+        macro_block_size=2,  # any even size, no rescaling
+        ffmpeg_log_level="error",
+        output_params=["-preset", "veryfast"],  # twice medium's speed for the same look
+    )
+    writer.send(None)  # start ffmpeg
+    count = 0
+    try:
+        for frame in _chain(first, frames):
+            writer.send(np.ascontiguousarray(frame))
+            count += 1
+    finally:
+        writer.close()
+    return count
+
+
+def _chain(first: np.ndarray, rest: Iterator[np.ndarray]) -> Iterator[np.ndarray]:
+    yield first
+    yield from rest

@@ -1,0 +1,181 @@
+"""Offscreen rendering: frames, the env's rgb_array mode on both backends, MP4 videos, a missing GL,
+`mjcyl render`, and the plots."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import subprocess
+import sys
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+import mjcyl  # noqa: F401  (chooses the GL backend)
+from analytic import EllipticCylinder
+from mjcyl import gl, plots
+from mjcyl.control import SwingUpLQR
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.render import Renderer, render_video
+from mjcyl.rollout import rollout
+
+CYLINDER = EllipticCylinder(0.020, 0.034, 0.026)
+W, H = 160, 120  # small frames: the tests check content, not looks
+
+
+def decode(path) -> list[np.ndarray]:
+    with imageio.get_reader(path, format="FFMPEG") as reader:
+        return [frame for frame in reader.iter_data()]
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    with Renderer(CYLINDER, 1e-3, np.pi / 2, W, H) as r:
+        yield r
+
+
+def test_frame_shape_and_it_follows_the_state(renderer):
+    rest = renderer.frame(0.0, 0.0, CYLINDER.b, 0.0, 0.0)
+    assert rest.shape == (H, W, 3) and rest.dtype == np.uint8
+    assert rest.std() > 10  # a picture, not a blank
+    assert np.array_equal(rest, renderer.frame(0.0, 0.0, CYLINDER.b, 0.0, 0.0))  # same state, same picture
+    turned = renderer.frame(1.0, float(CYLINDER.rolled_distance(1.0, 0.0)), float(CYLINDER.center_height(1.0)), 0, 0)
+    assert np.abs(turned.astype(int) - rest).mean() > 2
+    pushed = renderer.frame(0.0, 0.0, CYLINDER.b, 0.0, 1e-3)  # the torque bar fills
+    assert 0 < np.abs(pushed.astype(int) - rest).mean() < 2
+
+
+def test_the_target_marker_moves_with_theta_ref(renderer):
+    other = Renderer(CYLINDER, 1e-3, np.pi, W, H)
+    try:
+        a, b = renderer.frame(0.0, 0.0, CYLINDER.b, 0.0, 0.0), other.frame(0.0, 0.0, CYLINDER.b, 0.0, 0.0)
+    finally:
+        other.close()
+    assert np.abs(a.astype(int) - b).sum(axis=2).astype(bool).sum() > 20  # pixels of the marker
+
+
+def test_both_backends_draw_alike_and_frames_change():
+    frames = {}
+    for backend in ("analytic", "mujoco"):
+        env = EllipticCylinderEnv(task="h2v", backend=backend, render_mode="rgb_array", width=W, height=H)
+        env.reset(seed=0)
+        first = env.render()
+        for _ in range(40):  # 0.4 s of full torque: the backends agree to well under a mrad
+            env.step(2)
+        frames[backend] = (first, env.render())
+        env.close()
+    for first, later in frames.values():
+        assert first.shape == (H, W, 3)
+        assert np.abs(later.astype(int) - first).mean() > 2
+    for k in range(2):
+        diff = np.abs(frames["analytic"][k].astype(int) - frames["mujoco"][k])
+        assert diff.mean() < 0.5, diff.mean()
+
+
+def test_render_without_a_render_mode_warns_and_returns_none():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_video_decodes_with_the_expected_frames(tmp_path):
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", episode_steps=150)
+    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    info = render_video(
+        traj, env.cylinder, env.tau_max, tmp_path / "v.mp4", fps=20, seconds=1.25, width=W, height=H, progress=False
+    )
+    frames = decode(tmp_path / "v.mp4")
+    assert info["frames"] == len(frames) == 25  # 1.25 s at 20 fps, real time
+    assert frames[0].shape == (H, W, 3)
+    assert np.abs(frames[-1].astype(int) - frames[0]).mean() > 2
+    with imageio.get_reader(tmp_path / "v.mp4", format="FFMPEG") as reader:
+        meta = reader.get_meta_data()
+    assert meta["codec"] == "h264" and meta["fps"] == 20
+
+
+def test_bad_sizes_are_clear_errors():
+    with pytest.raises(ValueError, match="even"):
+        Renderer(CYLINDER, 1e-3, 0.0, 161, 120)
+    with pytest.raises(ValueError, match="render_mode"):
+        EllipticCylinderEnv(render_mode="human")
+
+
+def _osmesa_present() -> bool:
+    for library in ("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so"):
+        try:
+            ctypes.CDLL(library)
+            return True
+        except OSError:
+            pass
+    return False
+
+
+@pytest.mark.skipif(_osmesa_present(), reason="OSMesa is installed here")
+def test_a_missing_gl_library_is_a_one_line_error_not_a_crash():
+    code = "import mjcyl\nfrom mjcyl.cli import main\nraise SystemExit(main(['render', '--controller', 'su']))"
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "MUJOCO_GL": "osmesa"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "libOSMesa" in lines[0] and "apt install" in lines[0], out.stderr
+
+
+def test_a_broken_gl_is_found_by_the_probe_and_a_slow_one_times_out(monkeypatch):
+    monkeypatch.setattr(gl, "_checked", None)
+    monkeypatch.setenv("MUJOCO_EGL_DEVICE_ID", "99")  # a device that does not exist
+    if os.environ.get("MUJOCO_GL") == "egl":
+        with pytest.raises(gl.RenderError, match=r"not available.*install"):
+            gl.check()
+    monkeypatch.delenv("MUJOCO_EGL_DEVICE_ID")
+    with pytest.raises(gl.RenderError, match="did not start within"):
+        gl.check(timeout=1e-3)
+    assert gl.check() == os.environ.get("MUJOCO_GL")
+
+
+def test_render_cli_writes_an_mp4(tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mjcyl.cli",
+            "render",
+            "--task",
+            "v2v",
+            "--backend",
+            "analytic",
+            "--controller",
+            "su",
+            "--seconds",
+            "0.5",
+            "--width",
+            "320",
+            "--height",
+            "240",
+            "--out",
+            str(tmp_path / "r.mp4"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "15 frames at 30 fps, 320 x 240" in out.stdout and "ise" in out.stdout
+    frames = decode(tmp_path / "r.mp4")
+    assert len(frames) == 15 and frames[0].shape == (240, 320, 3)
+
+
+def test_plots_are_written(tmp_path):
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", episode_steps=200)
+    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    heat = plots.reward_heatmaps(tmp_path / "rewards.png")
+    grid = plots.theta_grid([("a", traj), ("b", traj), ("c", traj)], tmp_path / "grid.png", columns=2)
+    for path in (heat, grid):
+        image = imageio.imread(path)
+        assert image.ndim == 3 and image.shape[0] > 200 and image.std() > 10
