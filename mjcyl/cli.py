@@ -56,18 +56,11 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _render(args: argparse.Namespace) -> int:
     from analytic import EllipticCylinder
-    from mjcyl.evaluate import evaluate, table
+    from mjcyl.evaluate import table
     from mjcyl.render import render_video
 
     gl.check()
-    result, traj = evaluate(
-        args.controller,
-        task=args.task,
-        backend=args.backend,
-        policy=args.policy,
-        action_type=args.action_type,
-        **_cylinder(args),
-    )
+    result, traj = _episode(args)
     cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
     video = render_video(
         traj,
@@ -91,16 +84,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     import json
 
     from mjcyl import plots
-    from mjcyl.evaluate import evaluate, table
+    from mjcyl.evaluate import table
 
-    result, traj = evaluate(
-        args.controller,
-        task=args.task,
-        backend=args.backend,
-        policy=args.policy,
-        action_type=args.action_type,
-        **_cylinder(args),
-    )
+    result, traj = _episode(args)
     if args.plot:
         title = f"{args.controller.upper()} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
         stem = f"{args.task}-{args.controller}-{args.backend}"
@@ -135,6 +121,20 @@ def _train(args: argparse.Namespace) -> int:
     )
     print(json.dumps(summary, indent=1, default=str))
     return 0
+
+
+def _episode(args: argparse.Namespace):
+    """One episode of the controller the options name: (metrics and what was run, trajectory)."""
+    from mjcyl.evaluate import evaluate
+
+    return evaluate(
+        args.controller,
+        task=args.task,
+        backend=args.backend,
+        policy=args.policy,
+        action_type=args.action_type,
+        **_cylinder(args),
+    )
 
 
 def _cylinder(args: argparse.Namespace) -> dict:

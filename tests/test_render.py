@@ -179,3 +179,33 @@ def test_plots_are_written(tmp_path):
     for path in (heat, grid):
         image = imageio.imread(path)
         assert image.ndim == 3 and image.shape[0] > 200 and image.std() > 10
+
+
+@pytest.mark.parametrize(
+    "user, present, chosen, unavailable",
+    [
+        (None, {"egl", "osmesa"}, "egl", False),
+        (None, {"osmesa"}, "osmesa", False),  # the fallback
+        (None, set(), "disable", True),  # import mujoco must still work; check() says what to install
+        ("osmesa", {"egl"}, "disable", True),  # the user's choice wins, or fails clearly
+        ("egl", {"egl"}, "egl", False),
+        ("glfw", set(), "glfw", False),  # not ours to judge
+    ],
+)
+def test_the_gl_backend_is_chosen_before_mujoco_loads(monkeypatch, user, present, chosen, unavailable):
+    monkeypatch.delitem(sys.modules, "mujoco")  # as before `import mujoco`; monkeypatch puts it back
+    monkeypatch.setattr(gl, "_unavailable", None)
+    monkeypatch.setattr(gl, "platform", type("P", (), {"system": staticmethod(lambda: "Linux")}))
+    libraries = {library: name for name, libs in gl.CANDIDATES for library in libs}
+    monkeypatch.setattr(gl, "_loadable", lambda library: libraries[library] in present)
+    if user is None:
+        monkeypatch.delenv("MUJOCO_GL", raising=False)
+    else:
+        monkeypatch.setenv("MUJOCO_GL", user)
+    gl.choose()
+    assert os.environ["MUJOCO_GL"] == chosen
+    assert (gl._unavailable is not None) == unavailable
+    if unavailable:
+        monkeypatch.setattr(gl, "_checked", None)
+        with pytest.raises(gl.RenderError, match="apt install"):
+            gl.check()
