@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -137,6 +138,24 @@ def _episode(args: argparse.Namespace):
     )
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from mjcyl.study import run_cells, study_grid, write_report
+
+    cells = study_grid(quick=args.quick, seeds=args.seeds)
+    out = Path(args.out)
+    print(
+        f"{len(cells)} cells ({'quick' if args.quick else 'full'} grid) into {out.resolve()}, "
+        f"{args.workers} worker(s), executor {args.executor}"
+    )
+    counts = run_cells(cells, out, executor=args.executor, workers=args.workers, address=args.address)
+    print(f"ran {counts['run']} cells, skipped {counts['skipped']} already stored")
+    for line in counts["failed"]:
+        print(f"failed (a rerun tries it again): {line}", file=sys.stderr)
+    report = write_report(out)
+    print(f"wrote {report.resolve()}")
+    return 1 if counts["failed"] else 0
+
+
 def _cylinder(args: argparse.Namespace) -> dict:
     """The cylinder options given on the command line; the env's defaults fill the rest."""
     return {name: getattr(args, name) for name in ("mass", "a", "b", "tau_max") if getattr(args, name) is not None}
@@ -206,6 +225,14 @@ def main(argv: list[str] | None = None) -> int:
     _add_cylinder_options(rd)
     _add_action_type_option(rd)
 
+    rp = sub.add_parser("reproduce", help="the paper's study on both backends: report.md with Tables 2-4 and figures")
+    rp.add_argument("--quick", action="store_true", help="the defaults and the mass sweep, one seed (about 30 min)")
+    rp.add_argument("--seeds", type=_positive_int, default=3, help="DQN seeds per cell (default 3; --quick: 1)")
+    rp.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="cells at once (default: CPUs)")
+    rp.add_argument("--executor", default="local", choices=["local", "ray"], help="a local process pool, or Ray")
+    rp.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
+    rp.add_argument("--out", default="reproduce", help="results folder; a rerun skips its finished cells")
+
     tr = sub.add_parser("train", help="train a DQN on a task (stable-baselines3)")
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS))
     tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"])
@@ -219,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "policy", None) and args.controller != "dqn":
         parser.error("--policy is for --controller dqn")
-    commands = {"demo": _demo, "evaluate": _evaluate, "render": _render, "train": _train}
+    commands = {"demo": _demo, "evaluate": _evaluate, "render": _render, "reproduce": _reproduce, "train": _train}
     try:
         return commands[args.command](args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:

@@ -79,6 +79,24 @@ def training_curve(log_csv: Path, eval_csv: Path, path: Path, title: str = "", w
     return _save(fig, path)
 
 
+def training_curves(series: list[tuple[str, list, list]], path: Path, title: str = "", window: int = 20) -> Path:
+    """Several training runs' mean reward per step of each episode against env steps, each as its
+    moving average over `window` episodes (the paper's Fig. 7 over parameter sets): (label, steps, reward)."""
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for label, steps, reward in series:
+        steps, reward = np.asarray(steps, float), np.asarray(reward, float)
+        if len(reward) >= window:
+            smooth = np.convolve(reward, np.ones(window) / window, mode="valid")
+            ax.plot(steps[window - 1 :], smooth, lw=1.2, label=label)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(f"mean reward per step (moving average, {window} episodes)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if ax.lines:
+        ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
 def reward_heatmaps(path: Path, task: str = "h2v", names=("basic", "normalized"), omega_max: float = 10.0) -> Path:
     """The rewards over (θ, ω) at τ = 0, one panel each (paper Fig. 6: eq. 1 and eq. 2 on h2v),
     over θ0 … θ_ref widened by half the distance on each side."""
@@ -137,4 +155,4 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-__all__ = ["phase", "response", "reward_heatmaps", "theta_grid", "training_curve"]
+__all__ = ["phase", "response", "reward_heatmaps", "theta_grid", "training_curve", "training_curves"]

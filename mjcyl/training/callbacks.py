@@ -164,7 +164,8 @@ class Evaluation(BaseCallback):
     def evaluate(self) -> dict:
         env = EllipticCylinderEnv(**self.env_kwargs)
         metrics = rollout(env, DQNController(self.model, env.theta_ref)).metrics()
-        metrics["beats_paper"] = beats_paper_rl(env.task, metrics)
+        c = env.cylinder
+        metrics["beats_paper"] = beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
         return metrics
 
     def _on_step(self) -> bool:

@@ -1,0 +1,146 @@
+"""Running one cell: train (DQN), evaluate on both backends, and hand back everything the report needs.
+
+run_cell() runs anywhere (a local process, a Ray worker on another machine): it works in a
+scratch folder of its own and returns a plain dict — metrics, trajectories, the training curve and
+the policy's bytes — which the driver stores (store_cell), atomically, in the study's folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mjcyl.study.grid import BACKENDS, Cell
+
+TRAJECTORY_FIELDS = ("t", "theta", "omega", "tau", "x", "z")
+
+
+def run_cell(cell: Cell) -> dict:
+    """Do the cell's work and return its result (see module doc)."""
+    import torch
+
+    from mjcyl import rewards
+    from mjcyl.evaluate import evaluate
+    from mjcyl.training import FAST, train
+
+    torch.set_num_threads(1)  # one core per cell: the pool runs them side by side
+    start = time.perf_counter()
+    result: dict = {"key": cell.key, "cell": cell.to_dict(), "evaluations": {}, "trajectories": {}}
+    with tempfile.TemporaryDirectory(prefix=f"mjcyl-{cell.key}-") as scratch:
+        policy = None
+        if cell.method == "dqn":
+            run = Path(scratch) / "run"
+            summary = train(
+                cell.task,
+                backend=cell.train_backend,
+                config=FAST,
+                seed=cell.seed,
+                timesteps=cell.timesteps,
+                out=run,
+                progress=False,
+                **cell.cylinder,
+            )
+            policy = run / "best.zip" if (run / "best.zip").is_file() else run / "final.zip"  # no evaluation yet
+            result["training"] = {
+                "config": FAST.name,
+                "timesteps": summary["timesteps"],
+                "wall_s": summary["wall_s"],
+                "steps_per_s": summary["steps_per_s"],
+                "best": summary["best"],
+                "criterion": summary["criterion"],
+                "curve": _read_columns(run / "log.csv", ("episode", "timesteps", "mean_reward")),
+                "evaluations": _read_columns(run / "eval.csv", ("timesteps", "ise", "settling_time")),
+            }
+            result["policy_zip"] = policy.read_bytes()
+        for backend in BACKENDS:
+            metrics, traj = evaluate(
+                cell.method, policy=policy, task=cell.task, backend=backend, progress=False, **cell.cylinder
+            )
+            reward, _ = rewards.normalized(traj.theta[1:], traj.omega[1:], traj.tau, traj.theta_ref, traj.theta0)
+            metrics["mean_reward"] = float(np.mean(reward))  # eq. 2 per step over the episode, as Table 2
+            result["evaluations"][backend] = metrics
+            result["trajectories"][backend] = {name: getattr(traj, name) for name in TRAJECTORY_FIELDS}
+    result["wall_s"] = round(time.perf_counter() - start, 2)
+    return result
+
+
+def cell_path(out: Path, cell: Cell) -> Path:
+    return Path(out) / "cells" / f"{cell.key}.json"
+
+
+def is_done(out: Path, cell: Cell) -> bool:
+    return cell_path(out, cell).is_file()
+
+
+def store_cell(out: Path, result: dict) -> Path:
+    """Write a cell's result: trajectories (.npz) and policy (.zip) first, the JSON last, each
+    renamed into place, so a JSON on disk means the whole cell is there."""
+    path = Path(out) / "cells" / f"{result['key']}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {
+        f"{backend}_{name}": np.asarray(values)
+        for backend, traj in result["trajectories"].items()
+        for name, values in traj.items()
+    }
+    _atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
+    if "policy_zip" in result:
+        _atomic(path.with_suffix(".zip"), lambda f: f.write(result["policy_zip"]))
+    record = {k: v for k, v in result.items() if k not in ("trajectories", "policy_zip")}
+    _atomic(path, lambda f: f.write(json.dumps(record, indent=1, default=_json_default).encode()))
+    return path
+
+
+def trajectory(record: dict, backend: str):
+    """A stored cell's episode on `backend` as a mjcyl.rollout.Trajectory (for the plots)."""
+    from mjcyl.rollout import Trajectory
+
+    arrays, metrics = record["trajectories"][backend], record["evaluations"][backend]
+    return Trajectory(**arrays, theta_ref=metrics["theta_ref"], theta0=metrics["theta0"], diverged=metrics["diverged"])
+
+
+def load_cell(path: Path) -> dict:
+    """A stored cell: its JSON, with `trajectories` read back from the .npz beside it."""
+    record = json.loads(Path(path).read_text())
+    with np.load(Path(path).with_suffix(".npz")) as data:
+        record["trajectories"] = {
+            backend: {name: data[f"{backend}_{name}"] for name in TRAJECTORY_FIELDS}
+            for backend in BACKENDS
+            if f"{backend}_t" in data
+        }
+    return record
+
+
+def _read_columns(path: Path, names: tuple[str, ...]) -> dict[str, list]:
+    if not path.is_file():
+        return {name: [] for name in names}
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {name: [_number(row[name]) for row in rows] for name in names}
+
+
+def _number(text: str):
+    if text in ("", "None", "nan"):
+        return None
+    value = float(text)
+    return int(value) if value.is_integer() and "." not in text else value
+
+
+def _atomic(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with tmp.open("wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serializable: {value!r}")

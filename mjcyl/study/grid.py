@@ -1,0 +1,93 @@
+"""The grid of the paper's study: cells, each one unit of work with a stable key.
+
+A cell is one method on one task and cylinder: SU or DP (deterministic, so one cell each), or a DQN
+trained on one backend with one seed. Every cell is evaluated on both backends, so the DQN cells
+trained on each backend give the transfer matrix too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from mjcyl.paper import A_SWEEP, DEFAULT, MASS_SWEEP, SWEEP_B
+
+METHODS = ("dqn", "su", "dp")
+BACKENDS = ("analytic", "mujoco")
+SWEEP_TASKS = ("h2v", "h2h")  # the paper sweeps the cylinder on these two
+ALL_TASKS = ("v2v", "h2v", "h2h", "v2h")
+
+
+@dataclass(frozen=True)
+class Cell:
+    method: str  # "dqn" | "su" | "dp"
+    task: str
+    mass: float  # kg
+    a: float  # m
+    b: float = SWEEP_B  # m
+    train_backend: str | None = None  # dqn: the backend it trains on
+    seed: int | None = None  # dqn
+    timesteps: int | None = None  # dqn: a budget other than the config's (small test grids)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; valid: {list(METHODS)}")
+        trained = self.method == "dqn"
+        if trained != (self.train_backend is not None and self.seed is not None):
+            raise ValueError("a dqn cell needs train_backend and seed; su and dp cells take neither")
+        if self.train_backend is not None and self.train_backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.train_backend!r}; valid: {list(BACKENDS)}")
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe name, unique per cell: dqn-h2v-m20-a34-b26-analytic-s0."""
+        parts = [
+            self.method,
+            self.task,
+            f"m{_num(1e3 * self.mass)}",
+            f"a{_num(1e3 * self.a)}",
+            f"b{_num(1e3 * self.b)}",
+        ]
+        if self.method == "dqn":
+            parts += [self.train_backend, f"s{self.seed}"]
+            if self.timesteps is not None:
+                parts.append(f"t{self.timesteps}")
+        return "-".join(parts)
+
+    @property
+    def cylinder(self) -> dict:
+        return {"mass": self.mass, "a": self.a, "b": self.b}
+
+    @property
+    def params(self) -> tuple[float, float]:
+        """(m in g, a in mm), as the paper's tables name cylinders."""
+        return round(1e3 * self.mass, 3), round(1e3 * self.a, 3)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def study_grid(quick: bool = False, seeds: int = 3) -> list[Cell]:
+    """The issue's grid. Full: h2v and h2h over the mass sweep (a 34 mm) and the semi-major axis
+    sweep (m 20 g), all four tasks at the defaults; SU and DP once each, the DQN per seed trained on
+    each backend. Quick: the defaults and the mass sweep, one seed; DQNs trained on the analytic
+    backend, and on MuJoCo for the defaults only (the transfer matrix)."""
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    seeds = 1 if quick else seeds
+    sweep = MASS_SWEEP if quick else tuple(dict.fromkeys(MASS_SWEEP + A_SWEEP))
+    combos = [(task, DEFAULT) for task in ALL_TASKS]
+    combos += [(task, params) for task in SWEEP_TASKS for params in sweep if params != DEFAULT]
+    cells = []
+    for task, (m_g, a_mm) in combos:
+        cylinder = {"mass": m_g / 1e3, "a": a_mm / 1e3}
+        cells += [Cell("su", task, **cylinder), Cell("dp", task, **cylinder)]
+        for backend in BACKENDS:
+            if quick and backend == "mujoco" and (m_g, a_mm) != DEFAULT:
+                continue
+            cells += [Cell("dqn", task, **cylinder, train_backend=backend, seed=s) for s in range(seeds)]
+    return cells
+
+
+def _num(value: float) -> str:
+    return f"{value:g}".replace(".", "p")
