@@ -33,6 +33,8 @@ def run_cells(
         raise ValueError(f"unknown executor {executor!r}; valid: {list(EXECUTORS)}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if executor == "local" and address is not None:
+        raise ValueError("--address is for --executor ray")
     todo = [cell for cell in cells if not is_done(out, cell)]
     todo.sort(key=_cost, reverse=True)  # long cells first: the pool ends with short ones
     counts: dict = {"run": len(todo), "skipped": len(cells) - len(todo), "failed": []}
@@ -60,9 +62,7 @@ def run_cells(
     return counts
 
 
-def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[dict]:
-    if address is not None:
-        raise ValueError("--address is for --executor ray")
+def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:
     # spawn, not fork: workers start clean (no copied torch threads or GL state)
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
@@ -79,7 +79,7 @@ def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterat
                 future.cancel()
 
 
-def _ray(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[dict]:
+def _ray(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:
     try:
         import ray
     except ImportError:

@@ -1,0 +1,123 @@
+"""The study (`mjcyl reproduce`): the grid, resume, a killed run, both executors, and the report."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from mjcyl import paper
+from mjcyl.study import Cell, load_cell, run_cells, study_grid, write_report
+from mjcyl.study.cells import cell_path
+
+SU_V2H = Cell("su", "v2h", 0.020, 0.034)
+SU_V2V = Cell("su", "v2v", 0.020, 0.034)
+
+
+def test_the_grids():
+    quick, full = study_grid(quick=True), study_grid(quick=False, seeds=3)
+    for grid in (quick, full):
+        assert len({c.key for c in grid}) == len(grid)  # every cell has its own file
+    # full: 7 cylinders x 2 sweep tasks + 2 default-only tasks = 16; SU and DP once, DQN x 2 backends x 3 seeds
+    assert sum(c.method == "su" for c in full) == 16 and sum(c.method == "dqn" for c in full) == 16 * 2 * 3
+    # quick: defaults (4 tasks) + the mass sweep (2 x 2), one seed; MuJoCo-trained DQNs at the defaults only
+    assert sum(c.method == "dp" for c in quick) == 8
+    assert {c.seed for c in quick if c.method == "dqn"} == {0}
+    assert sum(c.train_backend == "mujoco" for c in quick) == 4
+    with pytest.raises(ValueError, match="train_backend and seed"):
+        Cell("dqn", "h2v", 0.02, 0.034)
+    with pytest.raises(ValueError, match="method"):
+        Cell("lqr", "h2v", 0.02, 0.034)
+
+
+def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
+    cells = [SU_V2H, SU_V2V]
+    assert run_cells(cells, tmp_path, workers=2, progress=False) == {"run": 2, "skipped": 0, "failed": []}
+    first = cell_path(tmp_path, SU_V2V).stat().st_mtime_ns
+    assert run_cells(cells, tmp_path, workers=2, progress=False)["skipped"] == 2
+    cell_path(tmp_path, SU_V2H).unlink()
+    assert run_cells(cells, tmp_path, workers=2, progress=False) == {"run": 1, "skipped": 1, "failed": []}
+    assert cell_path(tmp_path, SU_V2V).stat().st_mtime_ns == first
+    record = load_cell(cell_path(tmp_path, SU_V2H))
+    assert set(record["evaluations"]) == {"analytic", "mujoco"}
+    assert record["trajectories"]["mujoco"]["theta"].shape == (2049,)
+
+
+def test_a_killed_run_loses_only_the_cells_in_flight(tmp_path):
+    long = Cell("dqn", "h2v", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=10_000_000)
+    script = textwrap.dedent(f"""
+        from mjcyl.study import Cell, run_cells
+        if __name__ == "__main__":
+            run_cells([Cell("su", "v2h", 0.020, 0.034), {long!r}], {str(tmp_path)!r}, workers=2, progress=False)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not cell_path(tmp_path, SU_V2H).is_file():
+            assert proc.poll() is None and time.monotonic() < deadline, "the short cell never finished"
+            time.sleep(0.2)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert not cell_path(tmp_path, long).exists()
+    json.loads(cell_path(tmp_path, SU_V2H).read_text())  # whole
+    stored = sorted(p.name for p in (tmp_path / "cells").iterdir() if not p.name.startswith("."))
+    assert stored == [f"{SU_V2H.key}.json", f"{SU_V2H.key}.npz"]  # nothing of the killed cell
+    short = Cell("dqn", "v2h", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=2_000)
+    assert run_cells([SU_V2H, short], tmp_path, progress=False) == {"run": 1, "skipped": 1, "failed": []}
+
+
+def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):
+    pytest.importorskip("ray", reason="Ray is in the test extra; without it this executor cannot be tested")
+    cells = [SU_V2H, SU_V2V]
+    run_cells(cells, tmp_path / "local", workers=2, progress=False)
+    counts = run_cells(cells, tmp_path / "ray", executor="ray", workers=2, progress=False)
+    assert counts == {"run": 2, "skipped": 0, "failed": []}
+    for cell in cells:
+        here, there = (load_cell(cell_path(tmp_path / d, cell))["evaluations"] for d in ("local", "ray"))
+        assert here == there  # the same deterministic controller, the same numbers
+
+
+def test_a_failing_cell_is_reported_and_the_others_go_on(tmp_path):
+    bad = Cell("dqn", "v2h", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=-5)
+    counts = run_cells([SU_V2H, bad], tmp_path, workers=2, progress=False)
+    assert counts["run"] == 1 and len(counts["failed"]) == 1 and bad.key in counts["failed"][0]
+    assert cell_path(tmp_path, SU_V2H).is_file() and not cell_path(tmp_path, bad).exists()
+
+
+def test_the_report_shows_the_stored_numbers_beside_the_papers(tmp_path):
+    cells = [Cell(m, "h2v", 0.020, 0.034) for m in ("su", "dp")]
+    cells += [
+        Cell("dqn", "h2v", 0.020, 0.034, train_backend=b, seed=0, timesteps=12_000) for b in ("analytic", "mujoco")
+    ]
+    assert not run_cells(cells, tmp_path, workers=2, progress=False)["failed"]
+    text = write_report(tmp_path).read_text()
+    su = load_cell(cell_path(tmp_path, cells[0]))["evaluations"]
+    dp = load_cell(cell_path(tmp_path, cells[1]))["evaluations"]
+    for backend in ("analytic", "mujoco"):
+        ratio = su[backend]["ise"] / dp[backend]["ise"]
+        assert f"| {su[backend]['ise']:.3f} ({ratio:.2f}×) |" in text  # Table 3, our SU beside the DP
+    assert f"| {paper.TABLE3[('h2v', 20, 34)]['SU'][0]:g} |" in text  # the paper's SU ISE
+    assert f"| {paper.TABLE2[('h2v', 20, 34)][0]} |" in text  # Table 2's episode
+    assert "## Transfer" in text and "| h2v | m 20 g, a 34 mm | mujoco |" in text
+    for name in ("phase-su-h2v.png", "response-su-h2v.png", "training-h2v.png"):
+        assert name in text
+    for line in text.splitlines():
+        if line.startswith("!["):
+            assert (tmp_path / line.split("](")[1].rstrip(")")).is_file()
+
+
+def test_cli_reproduce_says_what_is_wrong(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "mjcyl.cli", "reproduce", "--address", "x:1", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2 and "--address is for --executor ray" in out.stderr
