@@ -26,10 +26,10 @@ def test_the_grids():
         assert len({c.key for c in grid}) == len(grid)  # every cell has its own file
     # full: 7 cylinders x 2 sweep tasks + 2 default-only tasks = 16; SU and DP once, DQN x 2 backends x 3 seeds
     assert sum(c.method == "su" for c in full) == 16 and sum(c.method == "dqn" for c in full) == 16 * 2 * 3
-    # quick: defaults (4 tasks) + the mass sweep (2 x 2), one seed; MuJoCo-trained DQNs at the defaults only
+    # quick: defaults (4 tasks) + the mass sweep (2 x 2), one seed; one MuJoCo-trained DQN (v2h)
     assert sum(c.method == "dp" for c in quick) == 8
     assert {c.seed for c in quick if c.method == "dqn"} == {0}
-    assert sum(c.train_backend == "mujoco" for c in quick) == 4
+    assert [c.task for c in quick if c.train_backend == "mujoco"] == ["v2h"]
     with pytest.raises(ValueError, match="train_backend and seed"):
         Cell("dqn", "h2v", 0.02, 0.034)
     with pytest.raises(ValueError, match="method"):
@@ -56,21 +56,45 @@ def test_a_killed_run_loses_only_the_cells_in_flight(tmp_path):
         if __name__ == "__main__":
             run_cells([Cell("su", "v2h", 0.020, 0.034), {long!r}], {str(tmp_path)!r}, workers=2, progress=False)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    scratch = tmp_path / "tmp"  # the killed worker's scratch folder stays here, not in /tmp
+    scratch.mkdir()
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    proc = subprocess.Popen([sys.executable, "-c", script], env=env)
     try:
         deadline = time.monotonic() + 120
         while not cell_path(tmp_path, SU_V2H).is_file():
             assert proc.poll() is None and time.monotonic() < deadline, "the short cell never finished"
             time.sleep(0.2)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
+        proc.kill()  # the driver alone: its worker must die with it, not train on
         proc.wait()
+    deadline = time.monotonic() + 10
+    while _processes_with(f"TMPDIR={scratch}") and time.monotonic() < deadline:
+        time.sleep(0.2)
+    leftover = _processes_with(f"TMPDIR={scratch}")
+    for pid in leftover:
+        os.kill(pid, signal.SIGKILL)
+    assert not leftover, "a worker outlived the driver"
     assert not cell_path(tmp_path, long).exists()
     json.loads(cell_path(tmp_path, SU_V2H).read_text())  # whole
-    stored = sorted(p.name for p in (tmp_path / "cells").iterdir() if not p.name.startswith("."))
+    stored = sorted(p.name for p in (tmp_path / "cells").iterdir())
     assert stored == [f"{SU_V2H.key}.json", f"{SU_V2H.key}.npz"]  # nothing of the killed cell
     short = Cell("dqn", "v2h", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=2_000)
     assert run_cells([SU_V2H, short], tmp_path, progress=False) == {"run": 1, "skipped": 1, "failed": []}
+
+
+def _processes_with(variable: str) -> list[int]:
+    """Processes whose environment holds `variable` (NAME=value), from /proc."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                environ = open(f"/proc/{entry}/environ", "rb").read().split(b"\0")
+            except OSError:
+                continue
+            if variable.encode() in environ:
+                found.append(int(entry))
+    return found
 
 
 def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):

@@ -7,7 +7,11 @@ loses only the cells in flight.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -65,7 +69,7 @@ def run_cells(
 def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:
     # spawn, not fork: workers start clean (no copied torch threads or GL state)
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_die_with_parent) as pool:
         pending = {pool.submit(work, cell): cell for cell in cells}
         try:
             while pending:
@@ -107,6 +111,16 @@ def _ray(cells: list[Cell], workers: int, address: str | None, work) -> Iterator
     finally:
         if started:
             ray.shutdown()
+
+
+def _die_with_parent() -> None:
+    """Linux: a worker gets SIGKILL when the driver dies, however it dies; otherwise it would train
+    on, for minutes, a cell nobody will store."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the driver died before prctl
+            os._exit(1)
 
 
 def _cost(cell: Cell) -> float:

@@ -16,6 +16,9 @@ METHODS = ("dqn", "su", "dp")
 BACKENDS = ("analytic", "mujoco")
 SWEEP_TASKS = ("h2v", "h2h")  # the paper sweeps the cylinder on these two
 ALL_TASKS = ("v2v", "h2v", "h2h", "v2h")
+# --quick trains on MuJoCo just once, where it is quickest (v2h: about 5 min; the others take up to
+# 17 min at its 0.95 k steps/s), so the transfer matrix has both directions within the budget.
+QUICK_MUJOCO_TRAINING = ("v2h", DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,7 @@ def study_grid(quick: bool = False, seeds: int = 3) -> list[Cell]:
     """The issue's grid. Full: h2v and h2h over the mass sweep (a 34 mm) and the semi-major axis
     sweep (m 20 g), all four tasks at the defaults; SU and DP once each, the DQN per seed trained on
     each backend. Quick: the defaults and the mass sweep, one seed; DQNs trained on the analytic
-    backend, and on MuJoCo for the defaults only (the transfer matrix)."""
+    backend, and on MuJoCo for v2h at the defaults (QUICK_MUJOCO_TRAINING)."""
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
     seeds = 1 if quick else seeds
@@ -83,7 +86,7 @@ def study_grid(quick: bool = False, seeds: int = 3) -> list[Cell]:
         cylinder = {"mass": m_g / 1e3, "a": a_mm / 1e3}
         cells += [Cell("su", task, **cylinder), Cell("dp", task, **cylinder)]
         for backend in BACKENDS:
-            if quick and backend == "mujoco" and (m_g, a_mm) != DEFAULT:
+            if quick and backend == "mujoco" and (task, (m_g, a_mm)) != QUICK_MUJOCO_TRAINING:
                 continue
             cells += [Cell("dqn", task, **cylinder, train_backend=backend, seed=s) for s in range(seeds)]
     return cells

@@ -246,7 +246,7 @@ def _transfer(results: Results) -> str:
         for params in results.params(task):
             for trained in BACKENDS:
                 runs = results.get("dqn", task, params, trained)
-                if not runs or not all(results.get("dqn", task, params, b) for b in BACKENDS):
+                if not runs:
                     continue
                 row = [task, _label(params), trained]
                 for evaluated in BACKENDS:
