@@ -36,10 +36,20 @@ class Results:
         return sorted({p for (_, t, p, _) in self.cells if t == task})
 
     def metric(self, method: str, task: str, params, backend: str, name: str, train_backend=None) -> list:
-        """The metric over seeds, evaluated on `backend` (a DQN: trained on train_backend, default the same)."""
-        if method == "dqn":
-            train_backend = train_backend or backend
+        """The metric over seeds, evaluated on `backend`. A DQN: trained on train_backend; by default
+        on `backend` itself, else (where none was trained there) on the other one."""
+        if method == "dqn" and train_backend is None:
+            train_backend = self.dqn_trained_on(task, params, backend)
         return [r["evaluations"][backend][name] for r in self.get(method, task, params, train_backend)]
+
+    def dqn_trained_on(self, task: str, params, backend: str) -> str:
+        """The backend whose DQNs the tables show for `backend`: itself if any were trained there."""
+        if self.get("dqn", task, params, backend):
+            return backend
+        return next((b for b in BACKENDS if self.get("dqn", task, params, b)), backend)
+
+    def dqn_mark(self, task: str, params, backend: str) -> str:
+        return "" if self.dqn_trained_on(task, params, backend) == backend else " †"
 
 
 def write_report(out: Path) -> Path:
@@ -115,7 +125,8 @@ def _preamble(results: Results) -> str:
         f"{len(records)} cells ({len(dqn)} DQN trainings, config `{config}`, seeds {seeds or '–'}), "
         f"{wall / 3600:.2f} h of cell time. b = 26 mm throughout. Ours: mean ± std over seeds (SU and DP are "
         "deterministic: one run); (k×) is the ratio to the DP optimum's ISE on the same backend and cylinder; "
-        "a DQN is evaluated on the backend it was trained on unless the transfer matrix says otherwise. "
+        "a DQN is evaluated on the backend it was trained on; † marks one trained on the other backend, where "
+        "none was trained on this one (the transfer matrix has both). "
         "Settling time: from when |θ − θ_ref| stays within 0.02 rad; error band: max |θ − θ_ref| over the last "
         "5 s. The paper's values are its single runs; '–' where it gives none."
     )
@@ -181,9 +192,10 @@ def _table3(results: Results, backend: str) -> str:
             for name, index in (("ise", 0), ("itse", 1)):
                 for method, ours in (("RL", "dqn"), ("SU", "su")):
                     values = results.metric(ours, task, params, backend, name)
+                    mark = results.dqn_mark(task, params, backend) if ours == "dqn" and values else ""
                     row += [
                         _paper(reported.get(method, (None, None))[index]),
-                        _fmt(values) + (_ratio(values, dp_ise) if name == "ise" else ""),
+                        _fmt(values) + (_ratio(values, dp_ise) if name == "ise" else "") + mark,
                     ]
                 row.append(_fmt(results.metric("dp", task, params, backend, name)))
             rows.append(row)
@@ -216,7 +228,9 @@ def _table4(results: Results, backend: str) -> str:
         row = [task]
         for name, index, digits in (("settling_time", 0, 2), ("error_band", 1, 3)):
             for reported, method in ((su_paper, "su"), (rl_paper, "dqn")):
-                row += [_paper(reported[index]), _fmt(results.metric(method, task, params, backend, name), digits)]
+                values = results.metric(method, task, params, backend, name)
+                mark = results.dqn_mark(task, params, backend) if method == "dqn" and values else ""
+                row += [_paper(reported[index]), _fmt(values, digits) + mark]
             row.append(_fmt(results.metric("dp", task, params, backend, name), digits))
         rows.append(row)
     if not rows:
@@ -284,18 +298,21 @@ def _verdict(results: Results) -> str:
                     reported = paper.reported(theirs, task, params[0] / 1e3, params[1] / 1e3)
                     if reported is None:
                         continue
+                    where = backend
+                    if ours == "dqn" and results.dqn_mark(task, params, backend):
+                        where += f", trained on {results.dqn_trained_on(task, params, backend)}"
                     for name, value in (("ise", reported.ise), ("settling_time", reported.settling_time)):
                         s = _stats(results.metric(ours, task, params, backend, name))
                         if value is None or s is None:
                             continue
                         line = (
-                            f"{ours.upper()} {task} {_label(params)} ({backend}): {name} {s[0]:.3g} vs the "
+                            f"{ours.upper()} {task} {_label(params)} ({where}): {name} {s[0]:.3g} vs the "
                             f"paper's {theirs} {value:g}"
                         )
                         (wins if s[0] <= value else losses).append(line)
                     never = results.metric(ours, task, params, backend, "settling_time")
                     if reported.settling_time is not None and never and all(v is None for v in never):
-                        losses.append(f"{ours.upper()} {task} {_label(params)} ({backend}): never settles")
+                        losses.append(f"{ours.upper()} {task} {_label(params)} ({where}): never settles")
     if not wins and not losses:
         return ""
     text = f"## Where we beat the paper\n\nBetter or equal in {len(wins)} comparisons, worse in {len(losses)}."
@@ -314,7 +331,7 @@ def _figures(results: Results) -> list[tuple[str, Path]]:
     for task in ALL_TASKS:
         series = []
         for params in results.params(task):
-            record = _seed0(results.get("dqn", task, params, backend))
+            record = _seed0(results.get("dqn", task, params, results.dqn_trained_on(task, params, backend)))
             if record:
                 curve = record["training"]["curve"]
                 series.append((_label(params), curve["timesteps"], curve["mean_reward"]))
@@ -331,7 +348,7 @@ def _figures(results: Results) -> list[tuple[str, Path]]:
         for method in ("dqn", "su"):
             panels = []
             for params in results.params(task):
-                runs = results.get(method, task, params, backend if method == "dqn" else None)
+                runs = results.get(method, task, params, _trained(results, method, task, params, backend))
                 record = _seed0(runs)
                 if record:
                     ise = record["evaluations"][backend]["ise"]
@@ -339,7 +356,9 @@ def _figures(results: Results) -> list[tuple[str, Path]]:
             if len(panels) > 1:
                 path = plots.theta_grid(panels, folder / f"theta-grid-{method}-{task}.png", f"{method.upper()}, {task}")
                 out.append((f"θ(t) of {method.upper()} on {task} over the cylinders (Fig. 8)", path))
-            default = _seed0(results.get(method, task, (20.0, 34.0), backend if method == "dqn" else None))
+            default = _seed0(
+                results.get(method, task, (20.0, 34.0), _trained(results, method, task, (20.0, 34.0), backend))
+            )
             if default:
                 traj = trajectory(default, backend)
                 title = f"{method.upper()} {task}, m 20 g, a 34 mm"
@@ -349,6 +368,10 @@ def _figures(results: Results) -> list[tuple[str, Path]]:
                     path = plots.response(traj, folder / f"response-su-{task}.png", title)
                     out.append((f"SU response θ(t), τ(t) on {task} (Fig. 11 / 12)", path))
     return out
+
+
+def _trained(results: Results, method: str, task: str, params, backend: str) -> str | None:
+    return results.dqn_trained_on(task, params, backend) if method == "dqn" else None
 
 
 def _seed0(runs: list[dict]) -> dict | None:
