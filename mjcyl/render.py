@@ -10,6 +10,8 @@ cost half the frame rate in software GL), and a HUD of t, θ, θ_ref and τ with
 from __future__ import annotations
 
 import math
+import queue
+import threading
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -226,7 +228,10 @@ def _rotation_y(angle: float) -> np.ndarray:
 
 
 def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS) -> int:
-    """Encode frames as H.264 MP4 (imageio-ffmpeg's bundled ffmpeg); returns the frame count."""
+    """Encode frames as H.264 MP4 (imageio-ffmpeg's bundled ffmpeg); returns the frame count.
+
+    A thread feeds ffmpeg while the caller renders the next frames: a frame is far larger than the
+    pipe's buffer, so feeding it from the rendering thread would leave one core idle at a time."""
     import imageio_ffmpeg
 
     path = Path(path)
@@ -241,19 +246,40 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS
         (width, height),
         fps=fps,
         codec="libx264",
-        quality=8,  # crf 10: sharp edges on flat colors, still about 1 MB per minute
+        quality=7,  # crf 15: sharp edges on flat colors
         macro_block_size=2,  # any even size, no rescaling
         ffmpeg_log_level="error",
-        output_params=["-preset", "veryfast"],  # twice medium's speed for the same look
+        # superfast on one thread: measured fastest beside software GL on 2 cores (scripts/bench_render.py)
+        output_params=["-preset", "superfast", "-threads", "1"],
     )
     writer.send(None)  # start ffmpeg
+    pending: queue.Queue = queue.Queue(maxsize=8)
+    failed: list[BaseException] = []
+
+    def feed() -> None:
+        try:
+            while (frame := pending.get()) is not None:
+                writer.send(frame)
+        except BaseException as error:  # handed to the caller below
+            failed.append(error)
+            while pending.get() is not None:  # drain, so the producer never blocks
+                pass
+
+    feeder = threading.Thread(target=feed, name="mjcyl-video", daemon=True)
+    feeder.start()
     count = 0
     try:
         for frame in _chain(first, frames):
-            writer.send(np.ascontiguousarray(frame))
+            if failed:
+                break
+            pending.put(np.ascontiguousarray(frame))
             count += 1
     finally:
+        pending.put(None)
+        feeder.join()
         writer.close()
+    if failed:
+        raise RuntimeError(f"writing {str(path)!r} failed: {failed[0]}") from failed[0]
     return count
 
 
