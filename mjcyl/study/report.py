@@ -226,7 +226,7 @@ def _table4(results: Results, backend: str) -> str:
             continue
         su_paper, rl_paper = paper.TABLE4[task]["SU"], paper.TABLE4[task]["RL"]
         row = [task]
-        for name, index, digits in (("settling_time", 0, 2), ("error_band", 1, 3)):
+        for name, index, digits in (("settling_time", 0, 2), ("error_band", 1, 4)):
             for reported, method in ((su_paper, "su"), (rl_paper, "dqn")):
                 values = results.metric(method, task, params, backend, name)
                 mark = results.dqn_mark(task, params, backend) if method == "dqn" and values else ""
@@ -309,6 +309,10 @@ def _verdict(results: Results) -> str:
                             f"{ours.upper()} {task} {_label(params)} ({where}): {name} {s[0]:.3g} vs the "
                             f"paper's {theirs} {value:g}"
                         )
+                        floor = _stats(results.metric("dp", task, params, backend, name))
+                        if s[0] > value and floor is not None and value < floor[0]:
+                            below = 100 * (1 - value / floor[0])
+                            line += f", which is {below:.1f} % below this model's DP optimum ({floor[0]:.4g})"
                         (wins if s[0] <= value else losses).append(line)
                     never = results.metric(ours, task, params, backend, "settling_time")
                     if reported.settling_time is not None and never and all(v is None for v in never):
