@@ -49,7 +49,7 @@ def _demo(args: argparse.Namespace) -> int:
     print(
         f"wrote {video['path']}: {video['seconds']:.1f} s, {video['frames']} frames at {video['fps']:g} fps, "
         f"{video['width']} x {video['height']} (the cylinder seen along its axis; the faint stripe marks the target "
-        "orientation; top left t, theta, theta_ref, tau; bottom the torque bar)"
+        "orientation; top left: time, angle, target angle and torque; bottom: the torque bar)"
     )
     print(f"wrote {phase.resolve()}: the phase portrait (theta, omega), colored by time")
     return 0

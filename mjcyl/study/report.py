@@ -312,7 +312,7 @@ def _verdict(results: Results) -> str:
                         floor = _stats(results.metric("dp", task, params, backend, name))
                         if s[0] > value and floor is not None and value < floor[0]:
                             below = 100 * (1 - value / floor[0])
-                            line += f", which is {below:.1f} % below this model's DP optimum ({floor[0]:.4g})"
+                            line += f", which is {below:.2g} % below this model's DP optimum ({floor[0]:.4g})"
                         (wins if s[0] <= value else losses).append(line)
                     never = results.metric(ours, task, params, backend, "settling_time")
                     if reported.settling_time is not None and never and all(v is None for v in never):
