@@ -23,7 +23,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ import numpy as np
 import scipy.sparse
 
 from analytic import EllipticCylinder
+from mjcyl.files import write_atomic
 
 HORIZON = 2048  # control steps: the env's episode (its EPISODE_STEPS)
 GRID = (801, 401)  # default nodes in θ and ω: scripts/dp_convergence.py shows doubling changes ISE < 1 %
@@ -204,11 +204,8 @@ def cached_solve(
             meta = json.loads(str(data["meta"]))
             return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"])
     solution = solve(cylinder, tau_max, theta_ref, grid, dt, substeps, horizon, progress)
-    path.parent.mkdir(parents=True, exist_ok=True)
     meta = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
-    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as tmp:
-        np.savez_compressed(tmp, q=solution.q, meta=np.array(meta))
-    os.replace(tmp.name, path)
+    write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(meta)))
     return solution
 
 

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from mjcyl.files import json_default, write_atomic
 from mjcyl.study.grid import BACKENDS, Cell
 
 TRAJECTORY_FIELDS = ("t", "theta", "omega", "tau", "x", "z")
@@ -82,18 +82,16 @@ def store_cell(out: Path, result: dict) -> Path:
     """Write a cell's result: trajectories (.npz) and policy (.zip) first, the JSON last, each
     renamed into place, so a JSON on disk means the whole cell is there."""
     path = Path(out) / "cells" / f"{result['key']}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {
         f"{backend}_{name}": np.asarray(values)
         for backend, traj in result["trajectories"].items()
         for name, values in traj.items()
     }
-    _atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
+    write_atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
     if "policy_zip" in result:
-        _atomic(path.with_suffix(".zip"), lambda f: f.write(result["policy_zip"]))
+        write_atomic(path.with_suffix(".zip"), lambda f: f.write(result["policy_zip"]))
     record = {k: v for k, v in result.items() if k not in ("trajectories", "policy_zip")}
-    _atomic(path, lambda f: f.write(json.dumps(record, indent=1, default=_json_default).encode()))
-    return path
+    return write_atomic(path, lambda f: f.write(json.dumps(record, indent=1, default=json_default).encode()))
 
 
 def trajectory(record: dict, backend: str):
@@ -129,18 +127,3 @@ def _number(text: str):
         return None
     value = float(text)
     return int(value) if value.is_integer() and "." not in text else value
-
-
-def _atomic(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with tmp.open("wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serializable: {value!r}")

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcyl import paper, plots
+from mjcyl.files import write_atomic
 from mjcyl.study.cells import load_cell, trajectory
 from mjcyl.study.grid import ALL_TASKS, BACKENDS, SWEEP_TASKS
 
@@ -66,11 +67,8 @@ def write_report(out: Path) -> Path:
         _verdict(results),
         _figure_section(figures, results.out),
     ]
-    path = results.out / "report.md"
-    tmp = path.with_name(".report.md.tmp")
-    tmp.write_text("\n\n".join(s for s in sections if s) + "\n")
-    tmp.replace(path)
-    return path
+    text = "\n\n".join(s for s in sections if s) + "\n"
+    return write_atomic(results.out / "report.md", lambda f: f.write(text.encode()))
 
 
 # -- formatting ---------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mjcyl.control.dqn import DQNController
 from mjcyl.env import EllipticCylinderEnv
+from mjcyl.files import write_atomic
 from mjcyl.paper import beats_paper_rl
 from mjcyl.rollout import rollout
 
@@ -259,9 +260,7 @@ def truncate_csv(path: Path, timesteps: int) -> None:
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".json", delete=False) as tmp:
-        json.dump(data, tmp, indent=1)
-    os.replace(tmp.name, path)
+    write_atomic(path, lambda f: f.write(json.dumps(data, indent=1).encode()))
 
 
 def _cell(value) -> str:

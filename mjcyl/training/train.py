@@ -24,6 +24,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
 from analytic import EllipticCylinder
 from mjcyl.control.dp import speed_scale
 from mjcyl.env import BACKENDS, EllipticCylinderEnv
+from mjcyl.files import json_default
 from mjcyl.tasks import get_task
 from mjcyl.training.callbacks import (
     Checkpoint,
@@ -252,7 +253,7 @@ def train(
         summary["criterion"] = callbacks["evaluation"].criterion
     else:
         summary["best_mean_reward"] = log.best_reward
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
     return summary
 
 
@@ -270,11 +271,3 @@ def _versions() -> dict:
         "mujoco": mujoco.__version__,
         "python": platform.python_version(),
     }
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    raise TypeError(f"not JSON serializable: {value!r}")
