@@ -66,8 +66,14 @@ class Renderer:
         self._camera.fixedcamid = model.camera("side").id
         self._viewport = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        # The target marker: the stripe as it would lie at θ_ref, a hair in front of the end face,
+        # relative to the center; and the shadow's size. Both fixed for the renderer's life.
         stripe = model.geom("stripe")
-        self._stripe = (np.array(stripe.size), np.array(stripe.pos))
+        self._marker_size = np.array(stripe.size, dtype=float)
+        self._marker_rotation = _rotation_y(self.theta_ref)
+        self._marker_offset = self._marker_rotation @ (np.array(stripe.pos) - np.array([0.0, 0.0006, 0.0]))
+        half_length = model.geom("collision").size[1]
+        self._shadow_size = np.array([0.8 * cylinder.a, 1.1 * half_length, 1e-4])
         # The camera's height above the plane with the cylinder at rest on its minor axis.
         self.physics.set_state(0.0, 0.0, 0.0, cylinder.b, 0.0, 0.0)
         self._camera_z = float(self.physics.data.cam_xpos[self._camera.fixedcamid, 2])
@@ -121,18 +127,13 @@ class Renderer:
         scene.ngeom += 1
 
     def _add_target_marker(self, x: float, z: float) -> None:
-        """The stripe as it would lie at θ_ref, a hair in front of the end face."""
-        size, pos = self._stripe
-        rotation = _rotation_y(self.theta_ref)
         center = np.array([x, 0.0, z])
-        offset = rotation @ np.array([pos[0], pos[1] - 0.0006, pos[2]])
-        self._add_geom(mujoco.mjtGeom.mjGEOM_BOX, size, center + offset, rotation, TARGET_RGBA)
+        position = center + self._marker_offset
+        self._add_geom(mujoco.mjtGeom.mjGEOM_BOX, self._marker_size, position, self._marker_rotation, TARGET_RGBA)
 
     def _add_shadow(self, x: float) -> None:
         """A flat dark ellipse on the floor under the center."""
-        half_length = self.physics.model.geom("collision").size[1]
-        size = [0.8 * self.cylinder.a, 1.1 * half_length, 1e-4]
-        self._add_geom(mujoco.mjtGeom.mjGEOM_ELLIPSOID, size, [x, 0.0, 2e-4], np.eye(3), SHADOW_RGBA)
+        self._add_geom(mujoco.mjtGeom.mjGEOM_ELLIPSOID, self._shadow_size, [x, 0.0, 2e-4], np.eye(3), SHADOW_RGBA)
 
     def _draw_hud(self, theta: float, time: float, tau: float) -> None:
         mujoco.mjr_overlay(
@@ -168,9 +169,8 @@ def trajectory_frames(
 ) -> Iterator[np.ndarray]:
     """Real-time frames of a trajectory: round(seconds · fps) of them (default: all of it), each
     showing the control step nearest its time and the torque held over that step."""
-    end = traj.t[-1] if seconds is None else min(float(seconds), traj.t[-1])
     last = len(traj.t) - 1
-    for k in range(max(1, round(end * fps))):
+    for k in range(frame_count(traj, fps, seconds)):
         n = min(round(k / fps / CONTROL_DT), last)
         tau = traj.tau[min(n, len(traj.tau) - 1)] if len(traj.tau) else 0.0
         yield renderer.frame(traj.theta[n], traj.x[n], traj.z[n], traj.t[n], tau)
