@@ -10,10 +10,6 @@ from mjcyl.paper import PAPER_RL, beats_paper_rl
 from mjcyl.rollout import rollout
 from mjcyl.tasks import TASKS
 
-NOT_YET = {  # task: why its shipped policy does not beat the paper yet (strict xfail: lift it when it does)
-    "h2v": "ISE at the DP floor (0.832), but it coasts the last 0.1 rad into the upright: settles at 0.88 s > 0.68",
-}
-
 
 @pytest.fixture(scope="module")
 def dp_ise(tmp_path_factory):
@@ -36,12 +32,10 @@ def dp_ise(tmp_path_factory):
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(TASKS))
-def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, dp_ise, request):
+def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, dp_ise):
     env = EllipticCylinderEnv(task=task, backend=backend)
     controller = make_controller("dqn", env)
     assert controller.meta["task"] == task and controller.meta["config"] in ("fast", "paper")
     metrics = rollout(env, controller).metrics()
     assert metrics["ise"] <= 1.10 * dp_ise(task, backend), metrics
-    if task in NOT_YET:
-        request.applymarker(pytest.mark.xfail(reason=NOT_YET[task], strict=True))
     assert beats_paper_rl(task, metrics), (metrics, PAPER_RL[task])

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -19,6 +20,7 @@ from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
 from mjcyl.training.callbacks import EpisodeEpsilon
+from mjcyl.training.features import TaskScaling
 
 # The fast config, shrunk so a test run takes seconds.
 TINY = FAST.replace(learning_starts=1000, eval_freq=2000, checkpoint_freq=4000, buffer_size=50_000, patience=-1)
@@ -39,6 +41,31 @@ def test_epsilon_decays_per_episode_as_the_paper():
     assert min(values) == 0.05 and values.index(0.05) == int(np.ceil(np.log(0.05) / np.log(0.995)))
     with pytest.raises(ValueError):
         EpisodeEpsilon(1.0, 0.05, 1.5)
+
+
+def test_switching_input_is_zero_on_the_braking_curve():
+    """σ = 0 exactly where full braking (a double integrator decelerating at `brake`, integrated here
+    step by step) comes to rest on the target; σ < 0 before the curve (push on), σ > 0 past it."""
+    space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+    brake, theta_ref = 31.0, np.pi / 2
+    features = TaskScaling(space, theta_ref=theta_ref, span=np.pi / 2, omega_scale=16.0, brake=brake)
+    for omega0 in (0.5, 2.0, 4.0):
+        e, omega, dt = 0.0, omega0, 1e-6  # brake from the target backwards in time: where must it start?
+        while omega > 0:
+            omega -= brake * dt
+            e -= omega * dt
+        obs = torch.tensor(
+            [
+                [theta_ref + e, omega0, theta_ref],
+                [theta_ref + e - 0.01, omega0, theta_ref],
+                [theta_ref + e + 0.01, omega0, theta_ref],
+            ],
+            dtype=torch.float32,
+        )
+        sigma = features(obs)[:, 3].numpy()
+        assert abs(sigma[0]) < 2e-3 and sigma[1] < 0 < sigma[2]
+    with pytest.raises(ValueError, match="unknown inputs"):
+        TINY.replace(inputs="fine")
 
 
 def test_paper_config_runs_its_schedule_and_keeps_the_best_training_episode(tmp_path):

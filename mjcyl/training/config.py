@@ -10,6 +10,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mjcyl.training.features import INPUTS
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -24,7 +26,8 @@ class TrainConfig:
     explore_margin: float  # rad: that region is θ0…θ_ref widened by this on each side, |ω| to the task's speed scale
     # -- network -----------------------------------------------------------------------------
     net_arch: tuple[int, ...]  # hidden layers of the Q-network (ReLU)
-    scale_inputs: bool  # feed ((θ − θ_ref)/|θ_ref − θ0|, ω/ω_scale) instead of the raw observation
+    inputs: str  # what the network sees (mjcyl.training.features): "raw" observation, "scaled"
+    # ((θ − θ_ref)/|θ_ref − θ0|, ω/ω_scale), or "switching": scaled plus the time-optimal switching function
     # -- DQN ---------------------------------------------------------------------------------
     learning_rate: float  # Adam
     gamma: float  # discount
@@ -47,6 +50,10 @@ class TrainConfig:
     patience: int  # evaluations without a better ISE, once the paper is beaten, before stopping (-1: never stop)
     checkpoint_freq: int  # env steps between checkpoints (model + replay buffer) for --resume
 
+    def __post_init__(self) -> None:
+        if self.inputs not in INPUTS:
+            raise ValueError(f"unknown inputs {self.inputs!r}; valid: {list(INPUTS)}")
+
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
 
@@ -64,7 +71,7 @@ PAPER = TrainConfig(
     explore_fraction=0.0,  # paper: every episode starts at the task's θ0
     explore_margin=0.0,
     net_arch=(64, 64, 64),  # paper: three hidden layers of 64, ReLU
-    scale_inputs=False,  # paper: the observation as it is
+    inputs="raw",  # paper: the observation as it is
     learning_rate=1e-3,  # paper: Adam, α = 0.001
     gamma=0.99,  # paper
     batch_size=1024,  # paper
@@ -97,7 +104,7 @@ FAST = TrainConfig(
     explore_fraction=0.75,  # measured: exploring starts over the task's region are what finds the swing-up
     explore_margin=0.3,  # rad beyond θ0 and θ_ref: room for the back-swing
     net_arch=(256, 256),  # measured: 64 or 128 wide never held the upright within 0.02 rad
-    scale_inputs=True,  # chosen: inputs of order one
+    inputs="switching",  # measured: with "scaled" alone h2v braked late (settling 0.76-0.88 s, 0 of 5 seeds)
     learning_rate=2.5e-4,  # measured: 5e-4 settled too, at a higher ISE
     gamma=0.99,  # paper; measured: a DP with γ ≤ 0.95 prefers push-and-stall, γ 0.97 is 80 % off
     batch_size=256,  # measured: 512 no better

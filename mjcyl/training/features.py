@@ -1,4 +1,5 @@
-"""The Q-network's input scaling: the observation (θ, ω, θ_ref) as task-relative numbers of order one."""
+"""The Q-network's inputs: the observation (θ, ω, θ_ref) as task-relative numbers of order one, and
+optionally the switching function of time-optimal control near the target."""
 
 from __future__ import annotations
 
@@ -6,16 +7,43 @@ import gymnasium as gym
 import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
+INPUTS = ("raw", "scaled", "switching")
+SIGMA_FINE = (
+    0.05  # rad: tanh(σ / this) resolves the switching curve to a few control steps (ω Δt ≈ 0.03 rad at 3 rad/s)
+)
+
 
 class TaskScaling(BaseFeaturesExtractor):
-    """((θ − θ_ref) / span, ω / omega_scale): the error in units of the task's distance |θ_ref − θ0|
-    and the speed in units of the fastest an episode gets. θ_ref is dropped (one per policy). Fixed
-    constants, not running statistics, so the saved policy needs nothing else to be played."""
+    """((θ − θ_ref) / span, ω / omega_scale): the error e in units of the task's distance |θ_ref − θ0|
+    and the speed in units of the fastest an episode gets. θ_ref is dropped (one per policy).
 
-    def __init__(self, observation_space: gym.spaces.Box, theta_ref: float, span: float, omega_scale: float) -> None:
-        super().__init__(observation_space, features_dim=2)
+    With `brake` [rad/s²] (τ_max / J(θ_ref): what full torque does at the target) two more inputs:
+    σ / span and tanh(σ / SIGMA_FINE), with σ = e + ω|ω| / (2 brake) the switching function of
+    time-optimal bang-bang control of the double integrator ë = ±brake (σ < 0: full torque toward the
+    target still stops in time; σ > 0: brake now). Gravity is left out of it; the network learns the
+    rest. Without it the braking curve is a thin diagonal in (e, ω) that the network blurs, and the
+    policies coast into the target rather than brake (docs/training.md).
+
+    Fixed constants, not running statistics, so the saved policy needs nothing else to be played."""
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        theta_ref: float,
+        span: float,
+        omega_scale: float,
+        brake: float | None = None,
+    ) -> None:
+        super().__init__(observation_space, features_dim=2 if brake is None else 4)
         self.register_buffer("center", torch.tensor([theta_ref, 0.0], dtype=torch.float32))
         self.register_buffer("scale", torch.tensor([span, omega_scale], dtype=torch.float32))
+        self.brake = brake
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return (observations[:, :2] - self.center) / self.scale
+        x = observations[:, :2] - self.center
+        scaled = x / self.scale
+        if self.brake is None:
+            return scaled
+        e, omega = x[:, :1], x[:, 1:]
+        sigma = e + omega * omega.abs() / (2.0 * self.brake)
+        return torch.cat([scaled, sigma / self.scale[0], torch.tanh(sigma / SIGMA_FINE)], dim=1)

@@ -108,14 +108,16 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, env_kwargs: dict)
 
 def make_model(config: TrainConfig, venv: VecEnv, task: str, env_kwargs: dict, seed: int, tb: Path | None) -> DQN:
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
-    if config.scale_inputs:
+    if config.inputs != "raw":
         spec = get_task(task)
         cylinder = EllipticCylinder(env_kwargs["mass"], env_kwargs["a"], env_kwargs["b"])
+        tau_max = env_kwargs["tau_max"]
         policy_kwargs["features_extractor_class"] = TaskScaling
         policy_kwargs["features_extractor_kwargs"] = {
             "theta_ref": spec.theta_ref,
             "span": abs(spec.theta_ref - spec.theta0),
-            "omega_scale": speed_scale(cylinder, env_kwargs["tau_max"]),
+            "omega_scale": speed_scale(cylinder, tau_max),
+            "brake": tau_max / float(cylinder.inertia(spec.theta_ref)) if config.inputs == "switching" else None,
         }
     model = DQN(
         "MlpPolicy",
