@@ -103,7 +103,8 @@ FAST = TrainConfig(
     episode_steps=256,  # measured: short episodes from many starts; the time limit bootstraps
     explore_fraction=0.75,  # measured: exploring starts over the task's region are what finds the swing-up
     explore_margin=0.3,  # rad beyond θ0 and θ_ref: room for the back-swing
-    net_arch=(256, 256),  # measured: 64 or 128 wide never held the upright within 0.02 rad
+    net_arch=(256, 256),  # measured: 64 or 128 wide never held the upright with "scaled" inputs; 64 x 64
+    # with "switching" met h2v once (seed 0), later and at ISE 0.976
     inputs="switching",  # measured: with "scaled" alone h2v braked late (settling 0.76-0.88 s, 0 of 5 seeds)
     learning_rate=2.5e-4,  # measured: 5e-4 settled too, at a higher ISE
     gamma=0.99,  # paper; measured: a DP with γ ≤ 0.95 prefers push-and-stall, γ 0.97 is 80 % off
