@@ -15,7 +15,7 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from mjcyl.control.dqn import load_policy
+from mjcyl.control.dqn import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
@@ -117,7 +117,11 @@ def test_a_short_run_learns(tmp_path):
 def test_same_seed_same_policy(tmp_path):
     runs = [train("h2v", config=TINY, timesteps=3000, out=tmp_path / str(i), progress=False, seed=7) for i in (0, 1)]
     other = train("h2v", config=TINY, timesteps=3000, out=tmp_path / "other", progress=False, seed=8)
-    params = [DQN.load(tmp_path / name / "final.zip", device="cpu").q_net.state_dict() for name in ("0", "1", "other")]
+    load = [
+        DQN.load(tmp_path / name / "final.zip", device="cpu", custom_objects=INFERENCE_ONLY)
+        for name in ("0", "1", "other")
+    ]
+    params = [model.q_net.state_dict() for model in load]
     for key in params[0]:
         assert torch.equal(params[0][key], params[1][key])
     assert any(not torch.equal(params[0][k], params[2][k]) for k in params[0])
@@ -175,4 +179,4 @@ def test_the_mujoco_backend_trains_on_the_same_problem(tmp_path):
     assert all(float(r["mean_reward"]) >= TINY.reward_floor for r in log)
     assert len({r["return"] for r in log}) > 1  # the exploring starts differ
     assert rows(tmp_path / "eval.csv")[0]["ise"]
-    assert DQN.load(tmp_path / "best.zip", device="cpu").mjcyl["backend"] == "mujoco"
+    assert DQN.load(tmp_path / "best.zip", device="cpu", custom_objects=INFERENCE_ONLY).mjcyl["backend"] == "mujoco"
