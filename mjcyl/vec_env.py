@@ -129,6 +129,11 @@ class AnalyticVecEnv(VecEnv):
         return [getattr(self, attr_name) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        """Attributes are shared by all envs (one numpy state): set for all of them, or refuse."""
+        if len(list(self._get_indices(indices))) != self.num_envs:
+            raise NotImplementedError(
+                f"AnalyticVecEnv's {attr_name!r} is shared by all its envs; set it with indices=None"
+            )
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:

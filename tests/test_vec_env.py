@@ -69,3 +69,7 @@ def test_bad_input_raises():
     venv.reset()
     with pytest.raises(ValueError, match="invalid actions"):
         venv.step(np.array([0, 3]))
+    with pytest.raises(NotImplementedError, match="shared by all its envs"):
+        venv.set_attr("reward_scale", 0.5, indices=[0])
+    venv.set_attr("reward_scale", 0.5)
+    assert venv.get_attr("reward_scale") == [0.5, 0.5]
