@@ -109,7 +109,7 @@ def _train(args: argparse.Namespace) -> int:
 
     from mjcyl.training import get_config, train
 
-    config = get_config(args.config)
+    config = get_config(args.config).override(args.set)
     summary = train(
         args.task,
         backend=args.backend,
@@ -241,6 +241,13 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")
     tr.add_argument("--out", type=Path, help="run folder (default runs/<task>-<backend>-<config>-s<seed>/)")
     tr.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    tr.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a config value (repeatable), e.g. --set inputs=scaled --set net_arch=64,64",
+    )
     _add_cylinder_options(tr)
 
     args = parser.parse_args(argv)

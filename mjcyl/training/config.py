@@ -57,6 +57,27 @@ class TrainConfig:
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
 
+    def override(self, assignments: list[str]) -> TrainConfig:
+        """This config with "name=value" strings applied (the CLI's --set), each value read as the
+        type the field has here: "inputs=scaled", "gamma=0.995", "net_arch=64,64", "tau=1"."""
+        changes = {}
+        for item in assignments:
+            name, sep, text = item.partition("=")
+            if not sep or name not in self.__dataclass_fields__ or name == "name":
+                valid = ", ".join(f for f in self.__dataclass_fields__ if f != "name")
+                raise ValueError(f"--set wants NAME=VALUE with NAME one of: {valid}; got {item!r}")
+            current = getattr(self, name)
+            try:
+                if isinstance(current, tuple):
+                    changes[name] = tuple(int(v) for v in text.split(","))
+                elif isinstance(current, bool):
+                    changes[name] = {"true": True, "false": False}[text.lower()]
+                else:
+                    changes[name] = type(current)(text)
+            except (ValueError, KeyError):
+                raise ValueError(f"--set {name}: {text!r} is not a {type(current).__name__}") from None
+        return self.replace(**changes)
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
