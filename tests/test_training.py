@@ -172,10 +172,10 @@ def test_cli_train_refuses_to_overwrite_and_to_resume_nothing(tmp_path):
 
 
 def test_cli_train_set_overrides_the_config_and_records_it(tmp_path):
-    cmd = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "1600"]
-    cmd += ["--out", str(tmp_path / "run"), "--set", "inputs=scaled", "--set", "net_arch=32,32"]
-    cmd += ["--set", "learning_starts=400", "--set", "eval_freq=800", "--set", "checkpoint_freq=800"]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    base = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "1600"]
+    base += ["--out", str(tmp_path / "run")]
+    sets = ["inputs=scaled", "net_arch=32,32", "learning_starts=400", "eval_freq=800", "checkpoint_freq=800"]
+    out = subprocess.run([*base, *(a for s in sets for a in ("--set", s))], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     used = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
     assert used["inputs"] == "scaled" and used["net_arch"] == [32, 32] and used["learning_starts"] == 400
@@ -183,7 +183,7 @@ def test_cli_train_set_overrides_the_config_and_records_it(tmp_path):
     model = DQN.load(tmp_path / "run" / "final.zip", device="cpu", custom_objects=INFERENCE_ONLY)
     assert model.policy.q_net.features_extractor.features_dim == 2  # scaled: no switching input
     for bad, says in (("gamma=fast", "is not a float"), ("speed=1", "NAME one of")):
-        out = subprocess.run([*cmd[:-10], "--set", bad], capture_output=True, text=True, timeout=120)
+        out = subprocess.run([*base, "--set", bad], capture_output=True, text=True, timeout=120)
         assert out.returncode == 2 and says in out.stderr and "Traceback" not in out.stderr
 
 

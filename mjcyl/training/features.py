@@ -8,9 +8,8 @@ import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 INPUTS = ("raw", "scaled", "switching")
-SIGMA_FINE = (
-    0.05  # rad: tanh(σ / this) resolves the switching curve to a few control steps (ω Δt ≈ 0.03 rad at 3 rad/s)
-)
+# rad: tanh(σ / this) resolves the switching curve to a few control steps (ω Δt ≈ 0.03 rad at 3 rad/s)
+SIGMA_FINE = 0.05
 
 
 class TaskScaling(BaseFeaturesExtractor):
