@@ -5,15 +5,28 @@ MuJoCo's Python bindings pick their GL backend from $MUJOCO_GL when `mujoco` is 
 made before that import: `mjcyl/__init__.py` calls `choose()` first thing. EGL is the default (on
 machines without a GPU it runs through Mesa's software rasterizer); OSMesa is the fallback where
 only it is present. A user's own $MUJOCO_GL always wins.
+
+Two LLVMs in one process: Mesa's loader opens its driver (swrast_dri.so, llvmpipe) with
+RTLD_GLOBAL at the first GL context, which puts the system's libLLVM into the process's global
+symbol scope. triton (pulled in with the default CUDA build of torch, and imported by torch's
+optimizers, so by every DQN) links its own, newer LLVM statically into libtriton.so and exports
+those symbols; loaded after Mesa's, the dynamic linker binds its LLVM references to the first
+definition in the global scope, the system's, and its static initializers crash on the other
+version's data layout. Loaded before, its references bind to itself at load time (Python opens
+extensions with RTLD_NOW, RTLD_LOCAL), and Mesa's LLVM, loaded later, never meets it. So
+`choose()` also loads libtriton.so, if triton is installed, before any GL context exists.
 """
 
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import os
 import platform
 import subprocess
 import sys
+import warnings
+from pathlib import Path
 
 CANDIDATES = (
     ("egl", ("libEGL.so.1", "libEGL.so")),
@@ -36,6 +49,8 @@ print("ok")
 _unavailable: str | None = None  # why choose() found no GL, if it did not
 _checked: str | None = None  # the backend check() found working
 _unavailable_hints: list[str] = []  # said with check()'s error
+_llvm_loaded = False  # load_bundled_llvm() has loaded triton's LLVM
+LLVM_PROBE = "LLVMContextCreate"  # in every LLVM's C API: found globally, some LLVM is in the global scope
 
 
 class RenderError(RuntimeError):
@@ -49,6 +64,7 @@ def choose() -> None:
     global _unavailable
     if platform.system() != "Linux":
         return
+    load_bundled_llvm()
     if "mujoco" in sys.modules:
         if not os.environ.get("MUJOCO_GL"):
             _hint_late = "mujoco was imported before mjcyl with MUJOCO_GL unset: set MUJOCO_GL=egl"
@@ -93,6 +109,39 @@ def check(timeout: float = PROBE_TIMEOUT) -> str:
         raise RenderError(f"offscreen OpenGL (MUJOCO_GL={backend}) is not available ({reason}); {hint}")
     _checked = backend
     return backend
+
+
+def load_bundled_llvm() -> None:
+    """Load triton's libtriton.so (its own LLVM) now, before a GL context brings in Mesa's; see the
+    module's docstring. Where a foreign LLVM is in the global scope already (GL was started before
+    mjcyl was imported), loading triton would crash this process: warn instead."""
+    global _llvm_loaded
+    if _llvm_loaded or "triton._C.libtriton" in sys.modules:
+        return
+    try:
+        spec = importlib.util.find_spec("triton")
+    except (ImportError, ValueError):
+        spec = None
+    folders = list(spec.submodule_search_locations or []) if spec is not None else []
+    libraries = [path for folder in folders for path in sorted((Path(folder) / "_C").glob("libtriton*.so"))]
+    if not libraries:
+        return
+    if _global_symbol(LLVM_PROBE):
+        warnings.warn(
+            "an LLVM is in this process's global scope already (OpenGL was started before mjcyl was "
+            "imported): importing triton, torch's compiler, which torch's optimizers and so every DQN "
+            "import, will now crash the process. Import mjcyl before anything renders",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return
+    ctypes.CDLL(str(libraries[0]), mode=os.RTLD_LOCAL)
+    _llvm_loaded = True
+
+
+def _global_symbol(name: str) -> bool:
+    """Whether `name` is defined in the process's global symbol scope (dlsym(RTLD_DEFAULT, name))."""
+    return hasattr(ctypes.CDLL(None), name)
 
 
 def _loadable(library: str) -> bool:

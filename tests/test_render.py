@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import os
 import subprocess
 import sys
@@ -137,6 +138,49 @@ def test_a_broken_gl_is_found_by_the_probe_and_a_slow_one_times_out(monkeypatch)
     with pytest.raises(gl.RenderError, match="did not start within"):
         gl.check(timeout=1e-3)
     assert gl.check() == os.environ.get("MUJOCO_GL")
+
+
+RENDER_THEN_TRAIN = """
+import importlib.util, sys
+import gymnasium as gym
+import mjcyl
+from stable_baselines3 import DQN
+env = gym.make(mjcyl.ENV_ID, task="h2v", backend="analytic", render_mode="rgb_array", width=64, height=48)
+env.reset(seed=0)
+picture = env.render()  # the first GL context: Mesa's driver and, in software, its LLVM come in here
+model = DQN("MlpPolicy", env, learning_starts=64, batch_size=32, seed=0, device="cpu")
+model.learn(300)
+if importlib.util.find_spec("triton") is not None:  # the default (CUDA) torch build brings it
+    import triton  # noqa: F401  (torch imports it lazily; import it for certain)
+print("triton" if "triton" in sys.modules else "no triton", float(picture.std()), float(env.render().std()))
+"""
+
+
+def test_render_then_build_and_train_a_dqn_in_one_process():
+    """Issue 13: with the default torch build, its triton used to crash a process that had rendered
+    (two LLVMs, mjcyl.gl's docstring says why). In a child process, so a crash fails this test
+    alone; on a CPU build of torch there is no triton and it shows that training after a render works."""
+    out = subprocess.run([sys.executable, "-c", RENDER_THEN_TRAIN], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, (out.returncode, out.stderr[-2000:])
+    name, first, later = out.stdout.split()[-3:]
+    assert float(first) > 10 and float(later) > 10  # pictures, before and after training
+    assert (name == "triton") == (importlib.util.find_spec("triton") is not None)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("triton") is None, reason="no triton here (a CPU build of torch)")
+def test_gl_started_before_mjcyl_is_a_warning_not_a_crash():
+    code = (
+        "import mujoco\n"
+        "context = mujoco.GLContext(64, 64)\n"
+        "context.make_current()\n"
+        "mujoco.MjrContext(mujoco.MjModel.from_xml_string('<mujoco/>'), mujoco.mjtFontScale.mjFONTSCALE_100)\n"
+        "import mjcyl\n"
+        "print('imported')\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL") or "egl"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0 and "imported" in out.stdout, out.stderr
+    assert "RuntimeWarning" in out.stderr and "Import mjcyl before anything renders" in out.stderr
 
 
 def test_render_cli_writes_an_mp4(tmp_path):
