@@ -10,10 +10,14 @@ from pathlib import Path
 
 from mjcyl import gl
 
+DEMO_SLOW_MOTION = 0.25  # the demo's replay of the manoeuvre, as a fraction of real time
+
 
 def _demo(args: argparse.Namespace) -> int:
     """The main job: the shipped DQN (DP where none is shipped) on a task, as a video, a phase
     portrait and its metrics beside the paper's and the DP optimum's."""
+    out = _folder(args, args.out_dir)
+    gl.check()  # before the work: no GL is a one-line error, not one after a minute
     from analytic import EllipticCylinder
     from mjcyl import plots
     from mjcyl.control import shipped_policy
@@ -21,7 +25,6 @@ def _demo(args: argparse.Namespace) -> int:
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video
 
-    gl.check()  # before the work: no GL is a one-line error, not one after a minute
     try:
         shipped_policy(args.task)
         controller, label = "dqn", "DQN (shipped policy)"
@@ -29,9 +32,8 @@ def _demo(args: argparse.Namespace) -> int:
         controller, label = "dp", "DP (no DQN shipped)"
     result, traj = evaluate(controller, task=args.task, backend=args.backend)
     optimum = result if controller == "dp" else evaluate("dp", task=args.task, backend=args.backend)[0]
-    out = Path(args.out_dir)
     cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
-    video = render_video(traj, cylinder, result["tau_max"], out / "demo.mp4")
+    video = render_video(traj, cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION)
     title = f"{label}, {args.task} ({args.backend}): ISE {result['ise']:.3f} rad² s"
     phase = plots.phase(traj, out / "demo_phase.png", title)
 
@@ -48,19 +50,22 @@ def _demo(args: argparse.Namespace) -> int:
     print(comparison(rows))
     print(
         f"wrote {video['path']}: {video['seconds']:.1f} s, {video['frames']} frames at {video['fps']:g} fps, "
-        f"{video['width']} x {video['height']} (the cylinder seen along its axis; the faint stripe marks the target "
-        "orientation; top left: time, angle, target angle and torque; bottom: the torque bar)"
+        f"{video['width']} x {video['height']}: {traj.manoeuvre_end():.1f} s in real time, then the manoeuvre "
+        f"again at {DEMO_SLOW_MOTION:g} x real time (the cylinder seen along its axis; the faint stripe marks the "
+        "target orientation; top left: time, angle, target angle and torque; bottom: the torque bar, "
+        f"-{1e3 * result['tau_max']:g} to +{1e3 * result['tau_max']:g} mN m)"
     )
-    print(f"wrote {phase.resolve()}: the phase portrait (theta, omega), colored by time")
+    print(f"wrote {phase.resolve()}: the phase portrait (theta, omega), colored by time until it settles")
     return 0
 
 
 def _render(args: argparse.Namespace) -> int:
+    _file(args, args.out, ".mp4")
+    gl.check()
     from analytic import EllipticCylinder
     from mjcyl.evaluate import table
     from mjcyl.render import render_video
 
-    gl.check()
     result, traj = _episode(args)
     cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
     video = render_video(
@@ -72,6 +77,7 @@ def _render(args: argparse.Namespace) -> int:
         seconds=args.seconds,
         width=args.width,
         height=args.height,
+        slow_motion=args.slow_motion,
     )
     print(table(result))
     print(
@@ -87,6 +93,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from mjcyl import plots
     from mjcyl.evaluate import table
 
+    if args.plot:
+        _folder(args, args.plot)
     result, traj = _episode(args)
     if args.plot:
         title = f"{args.controller.upper()} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
@@ -108,8 +116,11 @@ def _train(args: argparse.Namespace) -> int:
     import json
 
     from mjcyl.training import get_config, train
+    from mjcyl.training.train import default_run_dir
 
     config = get_config(args.config).override(args.set)
+    if not args.resume:  # --resume reads a run that is there, and says so if it is not
+        _folder(args, args.out or default_run_dir(args.task, args.backend, config, args.seed))
     summary = train(
         args.task,
         backend=args.backend,
@@ -141,10 +152,10 @@ def _episode(args: argparse.Namespace):
 def _reproduce(args: argparse.Namespace) -> int:
     from mjcyl.study import run_cells, study_grid, write_report
 
-    cells = study_grid(quick=args.quick, seeds=args.seeds)
-    out = Path(args.out)
+    cells = study_grid(args.grid, seeds=args.seeds)
+    out = _folder(args, args.out)
     print(
-        f"{len(cells)} cells ({'quick' if args.quick else 'full'} grid) into {out.resolve()}, "
+        f"{len(cells)} cells ({args.grid} grid) into {out.resolve()}, "
         f"{args.workers} worker(s), executor {args.executor}"
     )
     counts = run_cells(cells, out, executor=args.executor, workers=args.workers, address=args.address)
@@ -156,23 +167,65 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if counts["failed"] else 0
 
 
+def _folder(args: argparse.Namespace, path) -> Path:
+    """The output folder, checked (and made, with its missing parents) before any work."""
+    from mjcyl.files import output_folder
+
+    folder, created = output_folder(path)
+    _say_created(args, created)
+    return folder
+
+
+def _file(args: argparse.Namespace, path, suffix: str) -> Path:
+    """The output file, checked (and its missing folders made) before any work."""
+    from mjcyl.files import output_file
+
+    file, created = output_file(path, suffix)
+    _say_created(args, created)
+    return file
+
+
+def _say_created(args: argparse.Namespace, created: list[Path]) -> None:
+    if created:  # on stderr: stdout may be --json's one object
+        print(f"mjcyl {args.command}: created the folder {created[-1].resolve()}", file=sys.stderr)
+
+
 def _cylinder(args: argparse.Namespace) -> dict:
     """The cylinder options given on the command line; the env's defaults fill the rest."""
     return {name: getattr(args, name) for name in ("mass", "a", "b", "tau_max") if getattr(args, name) is not None}
 
 
+CONTROLLER_HELP = (
+    "dqn: a trained DQN policy (the one shipped for the task, or --policy); su: the paper's swing-up + "
+    "LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, the "
+    "least ISE any controller can reach with the three torques (solved once per cylinder and task, then cached)"
+)
+CREATES = "missing folders are created"
+
+
 def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--mass", type=_positive, help="kg (default 0.020)")
-    parser.add_argument("--a", type=_positive, help="semi-major axis, m (default 0.034)")
-    parser.add_argument("--b", type=_positive, help="semi-minor axis, m (default 0.026)")
-    parser.add_argument("--tau-max", type=_positive, help="torque limit, N m (default 1e-3)")
+    parser.add_argument("--mass", type=_positive, metavar="KG", help="cylinder mass, kg (default 0.020)")
+    parser.add_argument("--a", type=_positive, metavar="M", help="semi-major axis, m (default 0.034)")
+    parser.add_argument("--b", type=_positive, metavar="M", help="semi-minor axis, m (default 0.026)")
+    parser.add_argument("--tau-max", type=_positive, metavar="NM", help="torque limit, N m (default 1e-3)")
 
 
-def _add_action_type_option(parser: argparse.ArgumentParser) -> None:
+def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
+    """What one episode is run with: the controller, its policy, the task, backend and cylinder."""
+    from mjcyl.tasks import TASKS
+
+    tasks = ", ".join(f"{name} {spec.theta0:.3g} -> {spec.theta_ref:.3g} rad" for name, spec in sorted(TASKS.items()))
+    parser.add_argument("--controller", required=True, choices=["dqn", "su", "dp"], help=CONTROLLER_HELP)
+    parser.add_argument(
+        "--policy", metavar="ZIP", help="--controller dqn: a DQN policy .zip (default: the shipped one)"
+    )
+    parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
+    parser.add_argument("--backend", default=backend, choices=["mujoco", "analytic"], help=f"default {backend}")
+    _add_cylinder_options(parser)
     parser.add_argument(
         "--action-type",
         choices=["continuous", "discrete"],
-        help="default: su continuous (as the paper), dp and dqn discrete",
+        help="default: su continuous (as the paper), dp and dqn discrete (-tau_max, 0, +tau_max)",
     )
 
 
@@ -190,56 +243,114 @@ def _positive(text: str) -> float:
     return value
 
 
-def main(argv: list[str] | None = None) -> int:
+def _fraction(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and 0 < value < 1):
+        raise argparse.ArgumentTypeError(f"must be a fraction of real time between 0 and 1, got {text}")
+    return value
+
+
+GRIDS = ("quick", "tables", "full")  # mjcyl.study.GRIDS, not imported: the study pulls in torch and matplotlib
+EXECUTORS = ("local", "ray")  # mjcyl.study.EXECUTORS
+
+
+def build_parser() -> argparse.ArgumentParser:
     from mjcyl.tasks import TASKS
 
     parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser(
-        "demo", help="the main job: the shipped DQN on h2v (MuJoCo) as demo.mp4, demo_phase.png and its metrics"
+        "demo",
+        help="the main job: the shipped DQN on h2v (MuJoCo) as demo.mp4, demo_phase.png and its metrics",
+        description="Play the shipped DQN policy (the DP optimum where none is shipped) for one episode; write "
+        f"demo.mp4 (real time, then the manoeuvre at {DEMO_SLOW_MOTION:g} x) and demo_phase.png; print its ISE, "
+        "ITSE and settling time beside the DP optimum's and the paper's.",
     )
-    demo.add_argument("--task", default="h2v", choices=sorted(TASKS))
-    demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
-    demo.add_argument("--out-dir", default=".", help="where demo.mp4 and demo_phase.png go (default: here)")
+    demo.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
+    demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help="default mujoco")
+    demo.add_argument(
+        "--out-dir", default=".", metavar="DIR", help=f"where the two files go (default: here; {CREATES})"
+    )
 
-    ev = sub.add_parser("evaluate", help="run a controller for one episode and print the paper's metrics")
-    ev.add_argument("--controller", required=True, choices=["dqn", "su", "dp"])
-    ev.add_argument("--policy", help="DQN policy .zip (default: the one shipped for the task)")
-    ev.add_argument("--task", default="h2v", choices=sorted(TASKS))
-    ev.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
-    _add_cylinder_options(ev)
-    _add_action_type_option(ev)
+    ev = sub.add_parser(
+        "evaluate",
+        help="run a controller for one episode and print the paper's metrics",
+        description="Run a controller for one episode (2048 steps of 10 ms) and print ISE, ITSE, settling "
+        "time, error band, overshoot, effort and torque switches.",
+    )
+    _add_episode_options(ev, backend="mujoco")
     ev.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    ev.add_argument("--plot", metavar="DIR", help="write θ(t)/τ(t) and phase-portrait PNGs into DIR")
+    ev.add_argument(
+        "--plot", metavar="DIR", help=f"also write theta(t)/tau(t) and phase-portrait PNGs into DIR ({CREATES})"
+    )
 
-    rd = sub.add_parser("render", help="run a controller for one episode and write an MP4 of it")
-    rd.add_argument("--controller", required=True, choices=["dqn", "su", "dp"])
-    rd.add_argument("--policy", help="DQN policy .zip (default: the one shipped for the task)")
-    rd.add_argument("--task", default="h2v", choices=sorted(TASKS))
-    rd.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"])
-    rd.add_argument("--out", default="rollout.mp4", help="the MP4 to write (default rollout.mp4)")
-    rd.add_argument("--seconds", type=_positive, help="span shown (default: the manoeuvre and a hold, >= 3 s)")
-    rd.add_argument("--fps", type=_positive, default=30.0, help="frames per second of video, real time (default 30)")
+    rd = sub.add_parser(
+        "render",
+        help="run a controller for one episode and write an MP4 of it",
+        description="Run a controller for one episode and write an H.264 MP4 of it, drawn offscreen (EGL).",
+    )
+    _add_episode_options(rd, backend="mujoco")
+    rd.add_argument(
+        "--out", default="rollout.mp4", metavar="FILE", help=f"the MP4 to write (default rollout.mp4; {CREATES})"
+    )
+    rd.add_argument(
+        "--seconds", type=_positive, help="span shown in real time (default: the manoeuvre and a hold, >= 3 s)"
+    )
+    rd.add_argument(
+        "--slow-motion",
+        type=_fraction,
+        metavar="S",
+        help="then replay the manoeuvre at S times real time, marked as such "
+        f"(default: no replay; the demo's: {DEMO_SLOW_MOTION:g})",
+    )
+    rd.add_argument("--fps", type=_positive, default=30.0, help="frames per second of video (default 30)")
     rd.add_argument("--width", type=_positive_int, default=640, help="pixels (default 640)")
     rd.add_argument("--height", type=_positive_int, default=480, help="pixels (default 480)")
-    _add_cylinder_options(rd)
-    _add_action_type_option(rd)
 
-    rp = sub.add_parser("reproduce", help="the paper's study on both backends: report.md with Tables 2-4 and figures")
-    rp.add_argument("--quick", action="store_true", help="the defaults and the mass sweep, one seed (about 30 min)")
-    rp.add_argument("--seeds", type=_positive_int, default=3, help="DQN seeds per cell (default 3; --quick: 1)")
-    rp.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="cells at once (default: CPUs)")
-    rp.add_argument("--executor", default="local", choices=["local", "ray"], help="a local process pool, or Ray")
+    rp = sub.add_parser(
+        "reproduce",
+        help="the paper's study on both backends: report.md with Tables 2-4 and figures",
+        description="Run the study's cells (SU, DP and DQNs over the paper's cylinders, each evaluated on both "
+        "backends) and write DIR/report.md. Cells are stored as they finish; a rerun skips them.",
+    )
+    rp.add_argument(
+        "--grid",
+        default="full",
+        choices=GRIDS,
+        help="full (default): every cylinder, --seeds seeds, DQNs trained on each backend (about 6 h on 2 cores); "
+        "tables: every cell of the paper's Tables 2-4, one seed (about 40 min); quick: the defaults and the "
+        "mass sweep, one seed (about 20 min)",
+    )
+    rp.add_argument("--seeds", type=_positive_int, default=3, help="DQN seeds per cell, --grid full (default 3)")
+    rp.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help=f"cells at once (default: the CPUs, {os.cpu_count() or 1} here)",
+    )
+    rp.add_argument("--executor", default="local", choices=EXECUTORS, help="local (default): a process pool; or ray")
     rp.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
-    rp.add_argument("--out", default="reproduce", help="results folder; a rerun skips its finished cells")
+    rp.add_argument("--out", default="reproduce", metavar="DIR", help=f"results folder (default reproduce/; {CREATES})")
 
-    tr = sub.add_parser("train", help="train a DQN on a task (stable-baselines3)")
-    tr.add_argument("--task", default="h2v", choices=sorted(TASKS))
-    tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"])
-    tr.add_argument("--config", default="fast", choices=["fast", "paper"], help="default fast; paper: the paper's DQN")
-    tr.add_argument("--seed", type=int, default=0)
+    tr = sub.add_parser(
+        "train",
+        help="train a DQN on a task (stable-baselines3)",
+        description="Train a DQN on a task; write best.zip, final.zip, logs, the training curve and checkpoints "
+        "into the run folder.",
+    )
+    tr.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
+    tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
+    tr.add_argument(
+        "--config", default="fast", choices=["fast", "paper"], help="fast (default): ours; paper: the paper's DQN"
+    )
+    tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")
-    tr.add_argument("--out", type=Path, help="run folder (default runs/<task>-<backend>-<config>-s<seed>/)")
+    tr.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help=f"run folder (default runs/<task>-<backend>-<config>-s<seed>/; {CREATES})",
+    )
     tr.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     tr.add_argument(
         "--set",
@@ -249,7 +360,11 @@ def main(argv: list[str] | None = None) -> int:
         help="override a config value (repeatable), e.g. --set inputs=scaled --set net_arch=64,64",
     )
     _add_cylinder_options(tr)
+    return parser
 
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "policy", None) and args.controller != "dqn":
         parser.error("--policy is for --controller dqn")
@@ -258,6 +373,9 @@ def main(argv: list[str] | None = None) -> int:
         return commands[args.command](args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
         print(f"mjcyl {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a disk full, a folder removed under a run: one line, not a traceback
+        print(f"mjcyl {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
 
 

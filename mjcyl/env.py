@@ -13,10 +13,8 @@ from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
 from mjcyl.model import check_parameters
 from mjcyl.tasks import get_task
+from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
-CONTROL_DT = 0.01  # s: the controller acts at 100 Hz (paper, Section 5)
-ANALYTIC_SUBSTEPS = 10  # RK4 steps per control period: 1 kHz physics, as the paper samples
-EPISODE_STEPS = 2048  # control steps per episode (20.48 s), as the paper trains
 OMEGA_LIMIT = 1e3  # rad/s: far beyond anything ±1e-3 N m can reach here; past it we call the state diverged
 BACKENDS = ("mujoco", "analytic")
 ACTION_TYPES = ("discrete", "continuous")

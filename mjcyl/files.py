@@ -1,4 +1,5 @@
-"""Writing files so that a kill never leaves half of one, and JSON of numpy values."""
+"""Writing files: output locations checked before the work, writes that a kill never leaves half
+done, and JSON of numpy values."""
 
 from __future__ import annotations
 
@@ -9,6 +10,42 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
+
+
+class OutputError(ValueError):
+    """An output location that cannot be written; the message says why, in one line."""
+
+
+def output_folder(path: str | Path) -> tuple[Path, list[Path]]:
+    """Make `path` a folder to write into, creating it and its missing parents (as `mkdir -p`): the
+    check every command makes before its work, so a bad location fails at once, not after it.
+    Returns the folder and the folders created."""
+    path = Path(path).expanduser()
+    for folder in (*reversed(path.parents), path):
+        if folder.exists() and not folder.is_dir():
+            raise OutputError(f"cannot write into {str(path)!r}: {str(folder)!r} is a file, not a folder")
+    missing = [folder for folder in (*reversed(path.parents), path) if not folder.exists()]
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"cannot create the folder {str(path)!r}: {error.strerror or error}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write into {str(path)!r}: permission denied")
+    return path, missing
+
+
+def output_file(path: str | Path, suffix: str | None = None) -> tuple[Path, list[Path]]:
+    """Check that the file `path` can be written (ending in `suffix`, if given), creating its folder
+    and missing parents as output_folder() does. Returns the file and the folders created."""
+    path = Path(path).expanduser()
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise OutputError(f"{str(path)!r}: the file name must end in {suffix}")
+    if path.is_dir():
+        raise OutputError(f"{str(path)!r} is a folder; give the file's name")
+    _, missing = output_folder(path.parent)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise OutputError(f"cannot overwrite {str(path)!r}: permission denied")
+    return path, missing
 
 
 def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> Path:

@@ -14,8 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mjcyl import rewards
-from mjcyl.rollout import Trajectory
 from mjcyl.tasks import get_task
+from mjcyl.trajectory import Trajectory
 
 
 def response(traj: Trajectory, path: Path, title: str = "") -> Path:
@@ -36,14 +36,21 @@ def response(traj: Trajectory, path: Path, title: str = "") -> Path:
 
 
 def phase(traj: Trajectory, path: Path, title: str = "") -> Path:
-    """The phase portrait (θ, ω) of the manoeuvre (see Trajectory.manoeuvre_end), colored by time, θ_ref dashed."""
+    """The phase portrait (θ, ω) of the manoeuvre (see Trajectory.manoeuvre_end), θ_ref dashed. The
+    colour runs over time until the run settles (the hold after it, a dot at the target, takes the
+    last colour), so the swing, not the hold, spans the colour scale; start and end are marked."""
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
     shown = traj.t <= traj.manoeuvre_end() + 1e-9
     theta, omega, t = traj.theta[shown], traj.omega[shown], traj.t[shown]
-    points = ax.scatter(theta, omega, c=t, s=4, cmap="viridis")
-    ax.plot(theta, omega, lw=0.4, color="0.6", zorder=0)
+    settle = traj.metrics()["settling_time"]
+    until = float(t[-1]) if settle is None or settle <= 0 else settle
+    points = ax.scatter(theta, omega, c=np.minimum(t, until), s=6, cmap="viridis", vmin=0.0, vmax=until, zorder=2)
+    ax.plot(theta, omega, lw=0.4, color="0.6", zorder=1)
+    ax.plot(theta[0], omega[0], "o", mfc="none", mec="k", ms=8, label="start", zorder=3)
+    ax.plot(theta[-1], omega[-1], "x", color="k", ms=8, label=f"t = {t[-1]:.2f} s", zorder=3)
     ax.axvline(traj.theta_ref, ls="--", color="tab:red", lw=1, label="θ_ref")
-    fig.colorbar(points, ax=ax, label="t [s]")
+    label = "t [s]" if settle is None else f"t [s], until it settles at {settle:.2f} s"
+    fig.colorbar(points, ax=ax, label=label, extend="neither" if settle is None else "max")
     ax.set_xlabel("θ [rad]")
     ax.set_ylabel("ω [rad/s]")
     ax.set_title(title)

@@ -21,9 +21,10 @@ import numpy as np
 
 from analytic import EllipticCylinder
 from mjcyl import gl
-from mjcyl.env import CONTROL_DT
+from mjcyl.files import output_file
 from mjcyl.model import Physics, load_model
-from mjcyl.rollout import Trajectory
+from mjcyl.timing import CONTROL_DT
+from mjcyl.trajectory import Trajectory
 
 WIDTH, HEIGHT = 640, 480
 FPS = 30
@@ -79,9 +80,9 @@ class Renderer:
         self._camera_z = float(self.physics.data.cam_xpos[self._camera.fixedcamid, 2])
         self.frame(0.0, 0.0, cylinder.b, 0.0, 0.0)  # the first draw differs by a shade (floor texture setup)
 
-    def frame(self, theta: float, x: float, z: float, time: float, tau: float) -> np.ndarray:
+    def frame(self, theta: float, x: float, z: float, time: float, tau: float, label: str = "") -> np.ndarray:
         """The picture of the cylinder at angle θ [rad] with its center at (x, z) [m], labelled
-        with the time [s] and the torque τ [N m] applied."""
+        with the time [s], the torque τ [N m] applied and, top right, `label` (e.g. "slow motion")."""
         self._context.make_current()
         physics, data = self.physics, self.physics.data
         physics.set_state(theta, 0.0, x, z, 0.0, 0.0)
@@ -93,7 +94,7 @@ class Renderer:
         self._add_target_marker(x, z)
         self._add_shadow(x)
         mujoco.mjr_render(self._viewport, self._scene, self._mjr)
-        self._draw_hud(theta, time, tau)
+        self._draw_hud(theta, time, tau, label)
         mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)
         return np.flipud(self._pixels).copy()
 
@@ -135,7 +136,7 @@ class Renderer:
         """A flat dark ellipse on the floor under the center."""
         self._add_geom(mujoco.mjtGeom.mjGEOM_ELLIPSOID, self._shadow_size, [x, 0.0, 2e-4], np.eye(3), SHADOW_RGBA)
 
-    def _draw_hud(self, theta: float, time: float, tau: float) -> None:
+    def _draw_hud(self, theta: float, time: float, tau: float, label: str) -> None:
         mujoco.mjr_overlay(
             mujoco.mjtFont.mjFONT_NORMAL,
             mujoco.mjtGridPos.mjGRID_TOPLEFT,
@@ -144,7 +145,12 @@ class Renderer:
             f"{time:6.2f} s\n{theta:+7.3f} rad\n{self.theta_ref:+7.3f} rad\n{1e3 * tau:+6.2f} mN m",
             self._mjr,
         )
-        # The torque bar: a track, a tick at zero, and a fill from zero to τ/τ_max.
+        if label:
+            mujoco.mjr_overlay(
+                mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPRIGHT, self._viewport, label, "", self._mjr
+            )
+        # The torque bar: a track from -τ_max to +τ_max, labelled at its ends, a tick at zero, and a
+        # fill from zero to τ.
         w, h = round(BAR_WIDTH * self.width), max(6, round(BAR_HEIGHT * self.height))
         left, bottom = (self.width - w) // 2, round(0.04 * self.height)
         mujoco.mjr_rectangle(mujoco.MjrRect(left, bottom, w, h), 0.15, 0.15, 0.15, 0.55)
@@ -154,32 +160,54 @@ class Renderer:
             color = (0.2, 0.75, 0.3) if fill > 0 else (0.85, 0.3, 0.25)
             mujoco.mjr_rectangle(mujoco.MjrRect(start, bottom, round(abs(fill)), h), *color, 0.95)
         mujoco.mjr_rectangle(mujoco.MjrRect(left + w // 2 - 1, bottom - 3, 2, h + 6), 1.0, 1.0, 1.0, 0.9)
-        mujoco.mjr_overlay(
-            mujoco.mjtFont.mjFONT_NORMAL,
-            mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
-            mujoco.MjrRect(left - 90, bottom - 4, 90, h + 8),
-            "torque",
-            "",
-            self._mjr,
-        )
+        limit = f"{1e3 * self.tau_max:g}"
+        for text, rect, grid in (
+            (f"-{limit}", mujoco.MjrRect(left - 200, bottom - 4, 200, h + 8), mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT),
+            (f"+{limit} mN m", mujoco.MjrRect(left + w, bottom - 4, 200, h + 8), mujoco.mjtGridPos.mjGRID_BOTTOMLEFT),
+        ):
+            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, grid, rect, text, "", self._mjr)
 
 
 def trajectory_frames(
-    renderer: Renderer, traj: Trajectory, fps: float = FPS, seconds: float | None = None
+    renderer: Renderer,
+    traj: Trajectory,
+    fps: float = FPS,
+    seconds: float | None = None,
+    slow_motion: float | None = None,
 ) -> Iterator[np.ndarray]:
-    """Real-time frames of a trajectory: round(seconds · fps) of them (default: all of it), each
-    showing the control step nearest its time and the torque held over that step."""
-    last = len(traj.t) - 1
-    for k in range(frame_count(traj, fps, seconds)):
-        n = min(round(k / fps / CONTROL_DT), last)
-        tau = traj.tau[min(n, len(traj.tau) - 1)] if len(traj.tau) else 0.0
-        yield renderer.frame(traj.theta[n], traj.x[n], traj.z[n], traj.t[n], tau)
+    """Frames of a trajectory: the first `seconds` (default: all of it) in real time; then, with
+    `slow_motion` = s < 1, the manoeuvre (Trajectory.replay_span()) again at s times real time,
+    marked as such. Each frame shows the state at its time (interpolated between control steps)
+    and the torque held over that step."""
+    for t, label in frame_times(traj, fps, seconds, slow_motion):
+        yield renderer.frame(*_state_at(traj, t), label=label)
 
 
-def frame_count(traj: Trajectory, fps: float = FPS, seconds: float | None = None) -> int:
-    """How many frames trajectory_frames() yields."""
+def frame_times(
+    traj: Trajectory, fps: float = FPS, seconds: float | None = None, slow_motion: float | None = None
+) -> list[tuple[float, str]]:
+    """The trajectory time [s] and the label of each frame trajectory_frames() yields."""
     end = traj.t[-1] if seconds is None else min(float(seconds), traj.t[-1])
-    return max(1, round(end * fps))
+    times = [(k / fps, "") for k in range(max(1, round(end * fps)))]
+    if slow_motion is not None:
+        label = f"slow motion: {slow_motion:g} x real time"
+        span = min(traj.replay_span(), traj.t[-1])
+        times += [(k * slow_motion / fps, label) for k in range(max(1, round(span * fps / slow_motion)) + 1)]
+    return times
+
+
+def _state_at(traj: Trajectory, t: float) -> tuple[float, float, float, float, float]:
+    """(θ, x, z, t, τ) at time t: the states interpolated linearly between the control steps on
+    either side, the torque the one held over that step."""
+    n = min(max(t / CONTROL_DT, 0.0), len(traj.t) - 1)
+    i = min(int(n), len(traj.t) - 2) if len(traj.t) > 1 else 0
+    w = n - i
+
+    def at(values: np.ndarray) -> float:
+        return float(values[i]) if len(values) == 1 else float((1 - w) * values[i] + w * values[i + 1])
+
+    tau = float(traj.tau[min(i, len(traj.tau) - 1)]) if len(traj.tau) else 0.0
+    return at(traj.theta), at(traj.x), at(traj.z), t, tau
 
 
 def render_video(
@@ -192,32 +220,41 @@ def render_video(
     width: int = WIDTH,
     height: int = HEIGHT,
     progress: bool = True,
+    slow_motion: float | None = None,
 ) -> dict:
-    """Render a trajectory to an MP4 in real time; `seconds` defaults to Trajectory.manoeuvre_end().
-    Returns what was written: path, frames, seconds, fps, width, height, render_fps."""
+    """Render a trajectory to an MP4: `seconds` (default Trajectory.manoeuvre_end()) in real time,
+    then, with `slow_motion` = s in (0, 1), the manoeuvre again at s times real time. The path is
+    checked (and its missing folders made) before any frame is drawn. Returns what was written:
+    path, frames, seconds (of video), fps, width, height, render_fps, slow_motion."""
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be > 0, got {fps!r}")
     if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be > 0, got {seconds!r}")
+    if slow_motion is not None and not (math.isfinite(slow_motion) and 0 < slow_motion < 1):
+        raise ValueError(f"slow_motion must be between 0 and 1 (a fraction of real time), got {slow_motion!r}")
+    path, _ = output_file(path, ".mp4")
     seconds = traj.manoeuvre_end() if seconds is None else seconds
-    total = frame_count(traj, fps, seconds)
+    total = len(frame_times(traj, fps, seconds, slow_motion))
     start = time.perf_counter()
     with Renderer(cylinder, tau_max, traj.theta_ref, width, height) as renderer:
-        frames = trajectory_frames(renderer, traj, fps, seconds)
+        frames = trajectory_frames(renderer, traj, fps, seconds, slow_motion)
         if progress:
             from tqdm import tqdm
 
-            frames = tqdm(frames, total=total, unit="frame", desc="render", leave=False)
-        count = write_video(path, frames, fps)
+            with tqdm(frames, total=total, unit="frame", desc="render", leave=False) as bar:
+                count = write_video(path, bar, fps)  # the bar's line is cleared if this raises
+        else:
+            count = write_video(path, frames, fps)
     wall = time.perf_counter() - start
     return {
-        "path": str(Path(path).resolve()),
+        "path": str(path.resolve()),
         "frames": count,
         "seconds": count / fps,
         "fps": fps,
         "width": width,
         "height": height,
         "render_fps": count / wall,
+        "slow_motion": slow_motion,
     }
 
 
@@ -234,8 +271,7 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS
     pipe's buffer, so feeding it from the rendering thread would leave one core idle at a time."""
     import imageio_ffmpeg
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path, _ = output_file(path)
     frames = iter(frames)
     first = next(frames, None)
     if first is None:

@@ -2,40 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from mjcyl.control.base import Controller
-from mjcyl.env import CONTROL_DT, EllipticCylinderEnv
-from mjcyl.metrics import episode_metrics
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.timing import CONTROL_DT
+from mjcyl.trajectory import Trajectory
 
-
-@dataclass
-class Trajectory:
-    """States at the control rate, n = 0 … N; tau[n] is the torque held over step n (N values);
-    x, z the center [m]."""
-
-    t: np.ndarray
-    theta: np.ndarray
-    omega: np.ndarray
-    tau: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    theta_ref: float
-    theta0: float
-    diverged: bool = False
-    info: list[dict] = field(default_factory=list, repr=False)
-
-    def metrics(self) -> dict:
-        return episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT)
-
-    def manoeuvre_end(self) -> float:
-        """The span worth showing [s]: twice the settling time, at least 3 s (all of it if it
-        never settles) — the manoeuvre and a hold, not 20 s of holding."""
-        settle = self.metrics()["settling_time"]
-        end = self.t[-1] if settle is None else max(3.0, 2.0 * settle)
-        return float(min(end, self.t[-1]))
+__all__ = ["Trajectory", "rollout"]
 
 
 def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None = 0) -> Trajectory:

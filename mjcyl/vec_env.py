@@ -19,9 +19,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from analytic import EllipticCylinder
 from mjcyl import rewards
-from mjcyl.env import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 from mjcyl.model import check_parameters
 from mjcyl.tasks import get_task
+from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 
 @dataclass(frozen=True)

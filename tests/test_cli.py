@@ -1,6 +1,11 @@
+"""The CLI: the demo, clear errors, output locations checked first, and help that gives the defaults."""
+
+import argparse
 import shutil
 import subprocess
 import sys
+
+import pytest
 
 
 def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_path):
@@ -18,3 +23,53 @@ def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_
 def test_bad_cli_input_is_a_clear_error():
     out = subprocess.run([sys.executable, "-m", "mjcyl.cli", "demo", "--task", "x"], capture_output=True, text=True)
     assert out.returncode == 2 and "invalid choice" in out.stderr and "Traceback" not in out.stderr
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "mjcyl.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["render", "--controller", "su", "--out", "{blocked}/x.mp4"],
+        ["demo", "--out-dir", "{blocked}/demo"],
+        ["train", "--task", "v2h", "--out", "{blocked}/run"],
+        ["evaluate", "--controller", "su", "--task", "v2h", "--plot", "{blocked}/plots"],
+        ["reproduce", "--grid", "quick", "--out", "{blocked}/study"],
+    ],
+    ids=lambda args: args[0],
+)
+def test_every_writing_command_checks_its_output_before_the_work(tmp_path, args):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    out = _cli(*(arg.format(blocked=blocked) for arg in args), cwd=tmp_path)
+    assert out.returncode == 2 and out.stdout == "", out
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "is a file, not a folder" in lines[0], out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]  # nothing was written or created
+
+
+def test_render_wants_an_mp4_name_and_not_a_folder(tmp_path):
+    for target, message in ((tmp_path / "x.avi", "must end in .mp4"), (tmp_path, "must end in .mp4")):
+        out = _cli("render", "--controller", "su", "--out", str(target))
+        assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_help_gives_every_default():
+    from mjcyl.cli import build_parser
+
+    subcommands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, parser in subcommands.choices.items():
+        for action in parser._actions:
+            if action.option_strings and action.default not in (None, False, [], argparse.SUPPRESS):
+                assert "default" in (action.help or ""), (name, action.option_strings)
+    help_text = subcommands.choices["evaluate"].format_help()
+    for phrase in ("dqn: a trained DQN", "su: the paper's swing-up + LQR", "dp: the dynamic-programming optimum"):
+        assert phrase in " ".join(help_text.split())
+
+
+def test_the_cli_grids_are_the_studys():
+    from mjcyl import cli, study
+
+    assert cli.GRIDS == study.GRIDS and cli.EXECUTORS == study.EXECUTORS

@@ -96,6 +96,50 @@ def test_video_decodes_with_the_expected_frames(tmp_path):
     assert meta["codec"] == "h264" and meta["fps"] == 20
 
 
+def test_slow_motion_replays_the_manoeuvre_marked_as_such(tmp_path):
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", episode_steps=150)
+    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    fps, seconds, slow = 20, 1.0, 0.5
+    w, h = 320, 240  # the label needs room
+    info = render_video(
+        traj, env.cylinder, env.tau_max, tmp_path / "s.mp4", fps, seconds, w, h, progress=False, slow_motion=slow
+    )
+    span = traj.replay_span()
+    assert traj.metrics()["settling_time"] + 0.25 == pytest.approx(span)
+    replay = round(span * fps / slow) + 1  # the manoeuvre from t = 0 to its end, at half speed
+    frames = decode(tmp_path / "s.mp4")
+    assert info["frames"] == len(frames) == round(seconds * fps) + replay
+    # The replay starts from the first picture again, with the label top right (the HUD's other
+    # side, top left, shows the same time 0.00 s): they differ only in the label's corner.
+    first, again = frames[0].astype(int), frames[round(seconds * fps)].astype(int)
+    diff = np.abs(first - again).sum(axis=2) > 60
+    assert diff[: h // 6, w // 2 :].sum() > 100 and diff[h // 4 :, :].mean() < 0.002
+    with pytest.raises(ValueError, match="between 0 and 1"):
+        render_video(traj, env.cylinder, env.tau_max, tmp_path / "t.mp4", slow_motion=2.0)
+
+
+class FullTorque:
+    action_type = "discrete"
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, theta: float, omega: float) -> int:
+        return 2
+
+
+def test_frames_between_control_steps_are_interpolated():
+    from mjcyl.render import _state_at, frame_times
+
+    traj = rollout(EllipticCylinderEnv(task="h2v", backend="analytic", episode_steps=20), FullTorque())
+    times = [t for t, _ in frame_times(traj, fps=250, seconds=0.05)]  # 4 ms apart: between the 10 ms steps
+    assert np.allclose(np.diff(times), 0.004) and len(times) == 12
+    states = np.array([_state_at(traj, t) for t in times])
+    for column, values in ((0, traj.theta), (1, traj.x), (2, traj.z)):
+        assert np.allclose(states[:, column], np.interp(times, traj.t, values))
+    assert np.all(states[:, 4] == 1e-3)  # the torque held over each step
+
+
 def test_bad_sizes_are_clear_errors():
     with pytest.raises(ValueError, match="even"):
         Renderer(CYLINDER, 1e-3, 0.0, 161, 120)
@@ -203,7 +247,7 @@ def test_render_cli_writes_an_mp4(tmp_path):
             "--height",
             "240",
             "--out",
-            str(tmp_path / "r.mp4"),
+            str(tmp_path / "new" / "r.mp4"),
         ],
         capture_output=True,
         text=True,
@@ -211,7 +255,8 @@ def test_render_cli_writes_an_mp4(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert "15 frames at 30 fps, 320 x 240" in out.stdout and "ise" in out.stdout
-    frames = decode(tmp_path / "r.mp4")
+    assert f"created the folder {tmp_path / 'new'}" in out.stderr  # missing folders are made, and said
+    frames = decode(tmp_path / "new" / "r.mp4")
     assert len(frames) == 15 and frames[0].shape == (240, 320, 3)
 
 

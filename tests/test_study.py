@@ -13,6 +13,7 @@ import time
 import pytest
 
 from mjcyl import paper
+from mjcyl.paper import TABLE2
 from mjcyl.study import Cell, load_cell, run_cells, study_grid, write_report
 from mjcyl.study.cells import cell_path
 
@@ -21,8 +22,8 @@ SU_V2V = Cell("su", "v2v", 0.020, 0.034)
 
 
 def test_the_grids():
-    quick, full = study_grid(quick=True), study_grid(quick=False, seeds=3)
-    for grid in (quick, full):
+    quick, tables, full = study_grid("quick"), study_grid("tables"), study_grid("full", seeds=3)
+    for grid in (quick, tables, full):
         assert len({c.key for c in grid}) == len(grid)  # every cell has its own file
     # full: 7 cylinders x 2 sweep tasks + 2 default-only tasks = 16; SU and DP once, DQN x 2 backends x 3 seeds
     assert sum(c.method == "su" for c in full) == 16 and sum(c.method == "dqn" for c in full) == 16 * 2 * 3
@@ -30,6 +31,13 @@ def test_the_grids():
     assert sum(c.method == "dp" for c in quick) == 8
     assert {c.seed for c in quick if c.method == "dqn"} == {0}
     assert [c.task for c in quick if c.train_backend == "mujoco"] == ["v2h"]
+    # tables: every cylinder of the paper's Tables 2-4 (4 tasks at the defaults, h2v and h2h over both
+    # sweeps), one seed, and everything of quick's, so a quick run resumes into it
+    assert {(c.task, c.params) for c in tables if c.method == "dqn"} == {
+        (task, (float(m), float(a))) for task, m, a in TABLE2
+    } | {(task, (20.0, 34.0)) for task in ("v2v", "v2h")}
+    assert {c.key for c in quick} < {c.key for c in tables} and {c.seed for c in tables if c.seed is not None} == {0}
+    assert sum(c.method == "dp" for c in tables) == 16 and len(tables) == 16 * 3 + 1
     with pytest.raises(ValueError, match="train_backend and seed"):
         Cell("dqn", "h2v", 0.02, 0.034)
     with pytest.raises(ValueError, match="method"):
@@ -52,7 +60,8 @@ def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
 def test_a_killed_run_loses_only_the_cells_in_flight(tmp_path):
     long = Cell("dqn", "h2v", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=10_000_000)
     script = textwrap.dedent(f"""
-        from mjcyl.study import Cell, run_cells
+        from mjcyl.paper import TABLE2
+from mjcyl.study import Cell, run_cells
         if __name__ == "__main__":
             run_cells([Cell("su", "v2h", 0.020, 0.034), {long!r}], {str(tmp_path)!r}, workers=2, progress=False)
     """)

@@ -32,8 +32,9 @@ import scipy.sparse
 
 from analytic import EllipticCylinder
 from mjcyl.files import write_atomic
+from mjcyl.timing import EPISODE_STEPS
 
-HORIZON = 2048  # control steps: the env's episode (its EPISODE_STEPS)
+HORIZON = EPISODE_STEPS  # control steps: the env's episode
 GRID = (801, 401)  # default nodes in θ and ω: scripts/dp_convergence.py shows doubling changes ISE < 1 %
 CACHE_VERSION = 2  # bump when anything changes what a cached table contains
 ACTIONS = (-1.0, 0.0, 1.0)  # torque per action, in τ_max: the env's actions 0, 1, 2

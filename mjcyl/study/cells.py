@@ -95,8 +95,8 @@ def store_cell(out: Path, result: dict) -> Path:
 
 
 def trajectory(record: dict, backend: str):
-    """A stored cell's episode on `backend` as a mjcyl.rollout.Trajectory (for the plots)."""
-    from mjcyl.rollout import Trajectory
+    """A stored cell's episode on `backend` as a mjcyl.trajectory.Trajectory (for the plots)."""
+    from mjcyl.trajectory import Trajectory
 
     arrays, metrics = record["trajectories"][backend], record["evaluations"][backend]
     return Trajectory(**arrays, theta_ref=metrics["theta_ref"], theta0=metrics["theta0"], diverged=metrics["diverged"])

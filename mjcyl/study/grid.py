@@ -16,7 +16,7 @@ METHODS = ("dqn", "su", "dp")
 BACKENDS = ("analytic", "mujoco")
 SWEEP_TASKS = ("h2v", "h2h")  # the paper sweeps the cylinder on these two
 ALL_TASKS = ("v2v", "h2v", "h2h", "v2h")
-# --quick trains on MuJoCo just once, where it is quickest (v2h: about 5 min; the others take up to
+# quick and tables train on MuJoCo just once, where it is quickest (v2h: about 5 min; the others take up to
 # 17 min at its 0.95 k steps/s), so the transfer matrix has both directions within the budget.
 QUICK_MUJOCO_TRAINING = ("v2h", DEFAULT)
 
@@ -70,15 +70,21 @@ class Cell:
         return dataclasses.asdict(self)
 
 
-def study_grid(quick: bool = False, seeds: int = 3) -> list[Cell]:
-    """The issue's grid. Full: h2v and h2h over the mass sweep (a 34 mm) and the semi-major axis
+GRIDS = ("quick", "tables", "full")
+
+
+def study_grid(grid: str = "full", seeds: int = 3) -> list[Cell]:
+    """The study's cells. "full": h2v and h2h over the mass sweep (a 34 mm) and the semi-major axis
     sweep (m 20 g), all four tasks at the defaults; SU and DP once each, the DQN per seed trained on
-    each backend. Quick: the defaults and the mass sweep, one seed; DQNs trained on the analytic
-    backend, and on MuJoCo for v2h at the defaults (QUICK_MUJOCO_TRAINING)."""
+    each backend. "tables": every cell of the paper's Tables 2-4 (the same cylinders) with one seed,
+    DQNs trained on the analytic backend and once on MuJoCo (QUICK_MUJOCO_TRAINING). "quick": the
+    tables grid without the a-sweep. Each grid holds the one before it, so a run resumes into the next."""
+    if grid not in GRIDS:
+        raise ValueError(f"unknown grid {grid!r}; valid: {list(GRIDS)}")
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
-    seeds = 1 if quick else seeds
-    sweep = MASS_SWEEP if quick else tuple(dict.fromkeys(MASS_SWEEP + A_SWEEP))
+    seeds = seeds if grid == "full" else 1
+    sweep = MASS_SWEEP if grid == "quick" else tuple(dict.fromkeys(MASS_SWEEP + A_SWEEP))
     combos = [(task, DEFAULT) for task in ALL_TASKS]
     combos += [(task, params) for task in SWEEP_TASKS for params in sweep if params != DEFAULT]
     cells = []
@@ -86,7 +92,7 @@ def study_grid(quick: bool = False, seeds: int = 3) -> list[Cell]:
         cylinder = {"mass": m_g / 1e3, "a": a_mm / 1e3}
         cells += [Cell("su", task, **cylinder), Cell("dp", task, **cylinder)]
         for backend in BACKENDS:
-            if quick and backend == "mujoco" and (task, (m_g, a_mm)) != QUICK_MUJOCO_TRAINING:
+            if grid != "full" and backend == "mujoco" and (task, (m_g, a_mm)) != QUICK_MUJOCO_TRAINING:
                 continue
             cells += [Cell("dqn", task, **cylinder, train_backend=backend, seed=s) for s in range(seeds)]
     return cells
