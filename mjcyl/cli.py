@@ -374,6 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
         print(f"mjcyl {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        hint = "; best.zip holds the best policy so far, --resume goes on from the last checkpoint"
+        print(f"\nmjcyl {args.command}: interrupted{hint if args.command == 'train' else ''}", file=sys.stderr)
+        return 130
     except OSError as exc:  # a disk full, a folder removed under a run: one line, not a traceback
         print(f"mjcyl {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2

@@ -13,7 +13,6 @@ import time
 import pytest
 
 from mjcyl import paper
-from mjcyl.paper import TABLE2
 from mjcyl.study import Cell, load_cell, run_cells, study_grid, write_report
 from mjcyl.study.cells import cell_path
 
@@ -34,7 +33,7 @@ def test_the_grids():
     # tables: every cylinder of the paper's Tables 2-4 (4 tasks at the defaults, h2v and h2h over both
     # sweeps), one seed, and everything of quick's, so a quick run resumes into it
     assert {(c.task, c.params) for c in tables if c.method == "dqn"} == {
-        (task, (float(m), float(a))) for task, m, a in TABLE2
+        (task, (float(m), float(a))) for task, m, a in paper.TABLE2
     } | {(task, (20.0, 34.0)) for task in ("v2v", "v2h")}
     assert {c.key for c in quick} < {c.key for c in tables} and {c.seed for c in tables if c.seed is not None} == {0}
     assert sum(c.method == "dp" for c in tables) == 16 and len(tables) == 16 * 3 + 1
@@ -60,8 +59,7 @@ def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
 def test_a_killed_run_loses_only_the_cells_in_flight(tmp_path):
     long = Cell("dqn", "h2v", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=10_000_000)
     script = textwrap.dedent(f"""
-        from mjcyl.paper import TABLE2
-from mjcyl.study import Cell, run_cells
+        from mjcyl.study import Cell, run_cells
         if __name__ == "__main__":
             run_cells([Cell("su", "v2h", 0.020, 0.034), {long!r}], {str(tmp_path)!r}, workers=2, progress=False)
     """)
@@ -130,7 +128,10 @@ def test_the_report_shows_the_stored_numbers_beside_the_papers(tmp_path):
         Cell("dqn", "h2v", 0.020, 0.034, train_backend=b, seed=0, timesteps=12_000) for b in ("analytic", "mujoco")
     ]
     assert not run_cells(cells, tmp_path, workers=2, progress=False)["failed"]
+    (run,) = json.loads((tmp_path / "runs.json").read_text())  # this invocation: when, how long, how
+    assert run["cells_run"] == 4 and run["workers"] == 2 and run["wall_s"] > 0
     text = write_report(tmp_path).read_text()
+    assert f"{run['wall_s'] / 60:.1f} min of wall time in one invocation of `mjcyl reproduce` (2 workers" in text
     su = load_cell(cell_path(tmp_path, cells[0]))["evaluations"]
     dp = load_cell(cell_path(tmp_path, cells[1]))["evaluations"]
     for backend in ("analytic", "mujoco"):

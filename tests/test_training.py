@@ -19,7 +19,7 @@ from mjcyl.control.dqn import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
-from mjcyl.training.callbacks import EpisodeEpsilon
+from mjcyl.training.callbacks import EpisodeEpsilon, StoppingRule
 from mjcyl.training.features import TaskScaling
 
 # The fast config, shrunk so a test run takes seconds.
@@ -102,10 +102,53 @@ def test_evaluation_keeps_the_best_policy_by_the_metrics(tmp_path):
     assert meta["task"] == "v2h" and meta["backend"] == "analytic" and meta["config"] == "fast" and meta["mass"] == 0.02
 
 
-def test_a_short_run_learns(tmp_path):
-    """From scratch, 60 k env steps (about 20 s) of the fast config on v2h cut the ISE of the greedy
-    policy several times below the untrained network's."""
-    summary = train("v2h", config=FAST.replace(patience=-1), timesteps=60_000, out=tmp_path, progress=False)
+def test_the_stopping_rule():
+    """best.zip: beating the paper first, then the lower ISE; the stop: once the paper is beaten,
+    after `patience` evaluations in a row that lower the best ISE by no more than min_gain."""
+    rule = StoppingRule(patience=2, min_gain=0.01)
+    evals = [
+        (3.0, False),
+        (2.0, False),
+        (2.5, True),
+        (2.49, True),
+        (2.0, True),
+        (1.99, True),
+        (2.2, True),
+        (1.999, True),
+    ]
+    new_best, stopped_at = [], None
+    for k, (ise, beats) in enumerate(evals):
+        new_best.append(rule.update({"ise": ise, "beats_paper": beats, "timesteps": 1000 * k, "wall_s": k}))
+        if rule.stopped and stopped_at is None:
+            stopped_at = k
+    # 2.5 beats the paper, so it is better than 2.0 that does not; 2.49 and 1.99 are better but
+    # by less than 1 %: kept, yet no gain; 2.0 is the gain the patience counts from
+    assert new_best == [True, True, True, True, True, True, False, False]
+    assert rule.criterion == {"timesteps": 2000, "wall_s": 2} and rule.best["ise"] == 1.99
+    assert stopped_at == 7 and "beaten at 2,000 steps" in rule.stopped
+    never = StoppingRule(patience=-1, min_gain=0.0)
+    for k in range(99):
+        never.update({"ise": 1.0, "beats_paper": True, "timesteps": k, "wall_s": k})
+    assert never.stopped is None and never.stale == 98
+    with pytest.raises(ValueError, match="min_gain"):
+        StoppingRule(patience=3, min_gain=1.5)
+
+
+def test_a_short_run_learns_beats_the_paper_says_so_and_stops(tmp_path):
+    """From scratch, the fast config on v2h beats the paper's DQN within 100 k env steps (5 of 5
+    seeds did by 50 k), with an ISE several times below the untrained network's; `mjcyl train`
+    says when it beat the paper and why it stopped (here after a patience of 2 evaluations)."""
+    command = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "100000"]
+    command += ["--set", "patience=2", "--out", str(tmp_path)]
+    out = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.splitlines()
+    beat = next(line for line in lines if line.startswith("beat the paper's DQN after"))
+    stop = next(line for line in lines if line.startswith("stopped after"))
+    summary = json.loads(out.stdout[out.stdout.index("{") :])
+    steps = summary["criterion"]["timesteps"]
+    assert f"after {steps:,} env steps" in beat and f"beaten at {steps:,} steps" in stop
+    assert summary["timesteps"] < 100_000 and summary["stopped"] in stop
     evals = [float(r["ise"]) for r in rows(tmp_path / "eval.csv")]
     untrained = DQN("MlpPolicy", EllipticCylinderEnv(task="v2h", backend="analytic"), seed=0, device="cpu")
     from mjcyl.control.dqn import DQNController

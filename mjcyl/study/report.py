@@ -3,6 +3,7 @@ beat the paper, and the figures. Every number but the paper's comes from a store
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import numpy as np
 from mjcyl import paper, plots
 from mjcyl.files import write_atomic
 from mjcyl.study.cells import load_cell, trajectory
+from mjcyl.study.executors import RUNS_LOG
 from mjcyl.study.grid import ALL_TASKS, BACKENDS, SWEEP_TASKS
 
 PAPER_EPISODE_STEPS = 2048  # the paper counts training in episodes of 2048 steps
@@ -119,9 +121,20 @@ def _preamble(results: Results) -> str:
     dqn = [r for r in records if r["cell"]["method"] == "dqn"]
     config = dqn[0]["training"]["config"] if dqn else "–"
     wall = sum(r["wall_s"] for r in records)
+    runs_path = results.out / RUNS_LOG
+    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
+    took = ""
+    if runs:
+        workers = "/".join(str(w) for w in sorted({r["workers"] for r in runs}))
+        cpus = "/".join(str(c) for c in sorted({r["cpus"] for r in runs}))
+        parts = f"over {len(runs)} invocations" if len(runs) > 1 else "in one invocation"
+        took = (
+            f", {sum(r['wall_s'] for r in runs) / 60:.1f} min of wall time {parts} of `mjcyl reproduce` "
+            f"({workers} workers, {cpus} CPUs)"
+        )
     return (
         f"{len(records)} cells ({len(dqn)} DQN trainings, config `{config}`, seeds {seeds or '–'}), "
-        f"{wall / 3600:.2f} h of cell time. b = 26 mm throughout. Ours: mean ± std over seeds (SU and DP are "
+        f"{wall / 3600:.2f} h of cell time{took}. b = 26 mm throughout. Ours: mean ± std over seeds (SU and DP are "
         "deterministic: one run); (k×) is the ratio to the DP optimum's ISE on the same backend and cylinder; "
         "a DQN is evaluated on the backend it was trained on; † marks one trained on the other backend, where "
         "none was trained on this one (the transfer matrix has both). "

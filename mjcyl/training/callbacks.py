@@ -131,8 +131,22 @@ class EpisodeLog(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
-        self._bar.close()
-        self._file.close()
+        self.close()
+
+    def close(self) -> None:
+        """End the progress bar's line and the log (also when training raised: SB3 then skips
+        _on_training_end)."""
+        if getattr(self, "_bar", None) is not None:
+            self._bar.close()
+            self._file.close()
+            self._bar = None
+
+    def say(self, line: str) -> None:
+        """A line for the user, above the progress bar (nothing without progress)."""
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            tqdm.write(line)
 
     def state(self) -> dict:
         return {"best_reward": self.best_reward, "elapsed": self.elapsed, "episodes": self.epsilon.episodes}
@@ -143,24 +157,72 @@ class EpisodeLog(BaseCallback):
         truncate_csv(self.path, timesteps)
 
 
+class StoppingRule:
+    """What a run's evaluations, in order, decide: which one best.zip keeps (one that beats the
+    paper's DQN before one that does not, then the lower ISE), and when to stop. Once the paper is
+    beaten, training stops after `patience` evaluations in a row that do not lower the best ISE by
+    more than `min_gain` (a fraction of it); patience -1 never stops. A pure function of the
+    evaluations, so scripts/stopping_rule.py replays it over runs that never stopped."""
+
+    def __init__(self, patience: int, min_gain: float) -> None:
+        if patience < -1 or not (0 <= min_gain < 1):
+            raise ValueError(f"need patience >= -1 and 0 <= min_gain < 1, got {patience}, {min_gain}")
+        self.patience, self.min_gain = patience, min_gain
+        self.best: dict | None = None  # the best evaluation's metrics, with its timesteps and wall_s
+        self.criterion: dict | None = None  # the first evaluation that beat the paper: timesteps, wall_s
+        self.stale = 0  # evaluations since the best ISE last fell by more than min_gain
+        self.stopped: str | None = None  # why the rule stopped the run
+
+    def update(self, metrics: dict) -> bool:
+        """Take one evaluation (metrics with beats_paper, timesteps and wall_s); True if it is the new best."""
+        best, beats, ise = self.best, metrics["beats_paper"], metrics["ise"]
+        if best is None:
+            new_best = gain = True
+        else:
+            new_best = (not beats, ise) < (not best["beats_paper"], best["ise"])
+            gain = new_best and (beats != best["beats_paper"] or ise < (1 - self.min_gain) * best["ise"])
+        if beats and self.criterion is None:
+            self.criterion = {"timesteps": metrics["timesteps"], "wall_s": metrics["wall_s"]}
+        self.stale = 0 if gain else self.stale + 1
+        if new_best:
+            self.best = dict(metrics)
+        if self.patience >= 0 and self.criterion is not None and self.stale > self.patience:
+            by = f" by more than {100 * self.min_gain:g} %" if self.min_gain else ""
+            self.stopped = (
+                f"the paper was beaten at {self.criterion['timesteps']:,} steps, and none of the {self.stale} "
+                f"evaluations since the last gain lowered the best ISE ({self.best['ise']:.4f}){by}"
+            )
+        return new_best
+
+    def state(self) -> dict:
+        return {"best": self.best, "criterion": self.criterion, "stale": self.stale}
+
+    def restore(self, state: dict) -> None:
+        self.best, self.criterion = state["best"], state["criterion"]
+        self.stale = state.get("stale", state.get("since_best", 0))  # since_best: checkpoints before min_gain
+
+
 class Evaluation(BaseCallback):
     """Every `eval_freq` env steps, one greedy episode from the task's start in a fresh env (the
     training backend, the env's full 2048 steps), scored with the paper's metrics and logged to `path`
-    (a CSV row per evaluation). best.zip keeps the
-    best policy: one that beats the paper's DQN (mjcyl.paper) before one that does not, then the lower
-    ISE. Once the paper is beaten, training stops after `patience` evaluations without a lower ISE
-    (-1: never stops early)."""
+    (a CSV row per evaluation); best.zip and the stop are the StoppingRule's. The first evaluation
+    that beats the paper, and the stop, are said above the progress bar."""
 
     def __init__(
-        self, env_kwargs: dict, eval_freq: int, best_path: Path, patience: int, log: EpisodeLog, path: Path
+        self, env_kwargs: dict, eval_freq: int, best_path: Path, rule: StoppingRule, log: EpisodeLog, path: Path
     ) -> None:
         super().__init__()
         self.env_kwargs, self.eval_freq, self.best_path, self.path = env_kwargs, eval_freq, best_path, path
-        self.patience, self.log = patience, log
-        self.best: dict | None = None  # metrics of best.zip, with the steps and wall time it was found at
-        self.criterion: dict | None = None  # when the paper was first beaten: timesteps and wall seconds
-        self.since_best = 0
+        self.rule, self.log = rule, log
         self.last = 0
+
+    @property
+    def best(self) -> dict | None:
+        return self.rule.best
+
+    @property
+    def criterion(self) -> dict | None:
+        return self.rule.criterion
 
     def evaluate(self) -> dict:
         env = EllipticCylinderEnv(**self.env_kwargs)
@@ -179,31 +241,29 @@ class Evaluation(BaseCallback):
             self.logger.record(f"eval/{name}", m[name])
         self.logger.record("eval/settling_time", np.nan if m["settling_time"] is None else m["settling_time"])
         where = {"timesteps": self.num_timesteps, "wall_s": round(self.log.elapsed, 2)}
-        if m["beats_paper"] and self.criterion is None:
-            self.criterion = where
-        new_best = self.best is None or (not m["beats_paper"], m["ise"]) < (
-            not self.best["beats_paper"],
-            self.best["ise"],
-        )
+        beaten_before = self.rule.criterion is not None
+        new_best = self.rule.update({**m, **where})
         if new_best:
-            self.best, self.since_best = {**m, **where}, 0
             save_atomic(self.model, self.best_path)
-        else:
-            self.since_best += 1
+        if self.rule.criterion is not None and not beaten_before:
+            self.log.say(
+                f"beat the paper's DQN after {self.num_timesteps:,} env steps, {where['wall_s']:.0f} s: "
+                f"ISE {m['ise']:.4f}, settling {m['settling_time']:.2f} s; training on while the ISE improves"
+            )
         new = not self.path.is_file()
         with self.path.open("a", newline="") as f:
             if new:
                 csv.writer(f).writerow(EVAL_LOG_COLUMNS)
             values = [where["timesteps"], where["wall_s"], *(m[name] for name in EVAL_COLUMNS), new_best]
             csv.writer(f).writerow([_cell(v) for v in values])
-        return not (self.patience >= 0 and self.criterion is not None and self.since_best > self.patience)
+        return self.rule.stopped is None
 
     def state(self) -> dict:
-        return {"best": self.best, "criterion": self.criterion, "since_best": self.since_best, "last": self.last}
+        return {**self.rule.state(), "last": self.last}
 
     def restore(self, state: dict, timesteps: int) -> None:
-        self.best, self.criterion = state["best"], state["criterion"]
-        self.since_best, self.last = state["since_best"], state["last"]
+        self.rule.restore(state)
+        self.last = state["last"]
         truncate_csv(self.path, timesteps)
 
 

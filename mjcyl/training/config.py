@@ -47,7 +47,8 @@ class TrainConfig:
     timesteps: int  # env steps in all (all envs together)
     select: str  # what best.zip keeps: "reward" (best training episode, as the paper) or "metrics" (evaluation)
     eval_freq: int  # env steps between greedy evaluations from the task's start ("metrics" only)
-    patience: int  # evaluations without a better ISE, once the paper is beaten, before stopping (-1: never stop)
+    patience: int  # evaluations without a gain in the best ISE, once the paper is beaten, before stopping (-1: never)
+    min_gain: float  # what counts as a gain for patience: the best ISE falls by more than this fraction of it
     checkpoint_freq: int  # env steps between checkpoints (model + replay buffer) for --resume
 
     def __post_init__(self) -> None:
@@ -110,6 +111,7 @@ PAPER = TrainConfig(
     select="reward",  # paper: the model with the highest average reward over a training episode
     eval_freq=0,
     patience=-1,  # paper: no early stopping
+    min_gain=0.0,
     checkpoint_freq=50 * 2048,  # chosen: every 50 episodes (about a minute)
 )
 
@@ -143,7 +145,9 @@ FAST = TrainConfig(
     timesteps=1_000_000,  # measured: about 5 minutes on one core
     select="metrics",  # the issue's: best.zip is the best evaluated policy
     eval_freq=5000,  # measured: an evaluation costs about 0.15 s; more of them pick a better best.zip
-    patience=40,  # chosen: stop after 200 k steps without a better ISE once the paper is beaten
+    patience=20,  # measured (scripts/stopping_rule.py, 20 runs): once the paper is beaten, stop after 100 k
+    min_gain=0.01,  # steps in which the best ISE fell by no more than 1 %: every run ends within 3 x its time to
+    # the criterion or 3 min, with the ISE of patience 40 / gain 0 (the rule before) but for v2v (1.030 vs 1.014 x DP)
     checkpoint_freq=100_000,  # chosen: about 30 s of training
 )
 

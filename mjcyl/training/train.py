@@ -31,6 +31,7 @@ from mjcyl.training.callbacks import (
     EpisodeEpsilon,
     EpisodeLog,
     Evaluation,
+    StoppingRule,
     read_checkpoint,
     save_atomic,
 )
@@ -214,8 +215,9 @@ def train(
     callbacks: dict = {"log": log}
     if not select_reward:
         eval_kwargs = {"task": task, "backend": backend, **env_kwargs}
+        rule = StoppingRule(config.patience, config.min_gain)
         callbacks["evaluation"] = Evaluation(
-            eval_kwargs, config.eval_freq, out / "best.zip", config.patience, log, out / "eval.csv"
+            eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
         )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
@@ -225,12 +227,15 @@ def train(
         keeper.last = checkpoint["checkpoint_last"]
 
     start = time.perf_counter()
-    model.learn(
-        total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
-        callback=CallbackList([*callbacks.values(), keeper]),
-        reset_num_timesteps=checkpoint is None,
-        tb_log_name="dqn",
-    )
+    try:
+        model.learn(
+            total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
+            callback=CallbackList([*callbacks.values(), keeper]),
+            reset_num_timesteps=checkpoint is None,
+            tb_log_name="dqn",
+        )
+    finally:
+        log.close()  # the bar's line ends before anything else is printed, also when learn() raised
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()
@@ -250,12 +255,19 @@ def train(
         "steps_per_s": round((model.num_timesteps - (checkpoint or {}).get("timesteps", 0)) / seconds, 1),
         "out": str(out),
     }
+    stopped = callbacks["evaluation"].rule.stopped if "evaluation" in callbacks else None
+    summary["stopped"] = stopped or f"the budget of {timesteps:,} env steps was used"
     if "evaluation" in callbacks:
         summary["best"] = callbacks["evaluation"].best
         summary["criterion"] = callbacks["evaluation"].criterion
     else:
         summary["best_mean_reward"] = log.best_reward
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
+    best = summary.get("best")
+    log.say(
+        f"stopped after {model.num_timesteps:,} env steps, {log.elapsed:.0f} s: {summary['stopped']}"
+        + (f"; best.zip: ISE {best['ise']:.4f} at {best['timesteps']:,} steps" if best else "")
+    )
     return summary
 
 
