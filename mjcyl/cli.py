@@ -129,6 +129,7 @@ def _train(args: argparse.Namespace) -> int:
         timesteps=args.timesteps,
         out=args.out,
         resume=args.resume,
+        trust_checkpoint=args.trust_checkpoint,
         **_cylinder(args),
     )
     print(json.dumps(summary, indent=1, default=str))
@@ -145,6 +146,7 @@ def _episode(args: argparse.Namespace):
         backend=args.backend,
         policy=args.policy,
         action_type=args.action_type,
+        trust_policy=args.trust_policy,
         **_cylinder(args),
     )
 
@@ -217,7 +219,16 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
     tasks = ", ".join(f"{name} {spec.theta0:.3g} -> {spec.theta_ref:.3g} rad" for name, spec in sorted(TASKS.items()))
     parser.add_argument("--controller", required=True, choices=["dqn", "su", "dp"], help=CONTROLLER_HELP)
     parser.add_argument(
-        "--policy", metavar="ZIP", help="--controller dqn: a DQN policy .zip (default: the shipped one)"
+        "--policy",
+        metavar="ZIP",
+        help="--controller dqn: a stable-baselines3 DQN policy .zip (default: the shipped one), read as plain "
+        "data (weights and JSON): nothing in it runs",
+    )
+    parser.add_argument(
+        "--trust-policy",
+        action="store_true",
+        help="load --policy with stable-baselines3's DQN.load instead, which unpickles it and so runs any code "
+        "in it: for a file that plain reading refuses (a custom policy class), from someone you trust",
     )
     parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
     parser.add_argument("--backend", default=backend, choices=["mujoco", "analytic"], help=f"default {backend}")
@@ -318,8 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="full",
         choices=GRIDS,
         help="full (default): every cylinder, --seeds seeds, DQNs trained on each backend (about 6 h on 2 cores); "
-        "tables: every cell of the paper's Tables 2-4, one seed (about 40 min); quick: the defaults and the "
-        "mass sweep, one seed (about 20 min)",
+        "tables: every cell of the paper's Tables 2-4, one seed (about 30 min); quick: the defaults and the "
+        "mass sweep, one seed (about 17 min)",
     )
     rp.add_argument("--seeds", type=_positive_int, default=3, help="DQN seeds per cell, --grid full (default 3)")
     rp.add_argument(
@@ -353,6 +364,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     tr.add_argument(
+        "--trust-checkpoint",
+        action="store_true",
+        help="--resume from a checkpoint that this user's mjcyl did not write (or that changed since): its model "
+        "and replay buffer are unpickled, which runs any code in them. Only for files from someone you trust",
+    )
+    tr.add_argument(
         "--set",
         action="append",
         default=[],
@@ -368,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "policy", None) and args.controller != "dqn":
         parser.error("--policy is for --controller dqn")
+    if getattr(args, "trust_policy", False) and not args.policy:
+        parser.error("--trust-policy is for a --policy file")
     commands = {"demo": _demo, "evaluate": _evaluate, "render": _render, "reproduce": _reproduce, "train": _train}
     try:
         return commands[args.command](args)

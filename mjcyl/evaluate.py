@@ -24,14 +24,16 @@ def evaluate(
     policy: str | Path | None = None,
     action_type: str | None = None,
     progress: bool = True,
+    trust_policy: bool = False,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
     """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
     backend, mass, a, b, tau_max: the env's defaults where not given). action_type defaults to the
-    controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions)."""
+    controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
+    A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn)."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
-    policy_controller = make_controller(controller, env, policy=policy, progress=progress)
+    policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
     traj = rollout(env, policy_controller)
     result = {
         "controller": controller,

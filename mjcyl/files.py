@@ -1,9 +1,13 @@
-"""Writing files: output locations checked before the work, writes that a kill never leaves half
-done, and JSON of numpy values."""
+"""Files: output locations checked before the work, writes that a kill never leaves half done, JSON
+of numpy values, mjcyl's cache folder, and signatures on the files a run writes for itself."""
 
 from __future__ import annotations
 
+import hashlib
+import hmac
+import json
 import os
+import secrets
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -69,3 +73,45 @@ def json_default(value):
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f"not JSON serializable: {value!r}")
+
+
+def cache_dir() -> Path:
+    """$MJCYL_CACHE, else $XDG_CACHE_HOME/mjcyl, else ~/.cache/mjcyl."""
+    if os.environ.get("MJCYL_CACHE"):
+        return Path(os.environ["MJCYL_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "mjcyl"
+
+
+# -- signatures: "this file was written by mjcyl on this machine, for this user" ----------------------
+# Some files only pickle can read (SB3's model zip with its schedules, the replay buffer of a
+# checkpoint). mjcyl signs those it writes with an HMAC under a key that never leaves the user's
+# cache folder, and unpickles a file unasked only if its signature checks: a file made elsewhere,
+# or changed since, needs the user's explicit word (--trust-checkpoint).
+KEY_FILE = "signing.key"
+
+
+def _key() -> bytes:
+    path = cache_dir() / KEY_FILE
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        except FileExistsError:  # another process made it first
+            pass
+        else:
+            with os.fdopen(descriptor, "wb") as f:
+                f.write(secrets.token_bytes(32))
+    return path.read_bytes()
+
+
+def sign(files: dict[str, Path]) -> str:
+    """The signature of these files (name -> path): an HMAC-SHA256 of their names and contents."""
+    digests = {name: hashlib.sha256(Path(path).read_bytes()).hexdigest() for name, path in sorted(files.items())}
+    return hmac.new(_key(), json.dumps(digests, sort_keys=True).encode(), hashlib.sha256).hexdigest()
+
+
+def signed(files: dict[str, Path], signature: str | None) -> bool:
+    """Whether `signature` is this user's mjcyl's signature of exactly these files as they are now."""
+    if not signature or not all(Path(path).is_file() for path in files.values()):
+        return False
+    return hmac.compare_digest(sign(files), signature)

@@ -6,6 +6,7 @@ backends against the DP optimum and the paper's DQN.
 The copy drops what only training needs (Adam's moment estimates, the replay buffer's settings,
 a separate copy of the target network's weights);
 `mjcyl evaluate --controller dqn` loads it as it is. The evaluation table goes to stdout.
+It reads the run's best.zip with DQN.load, which unpickles it: ship your own runs only.
 """
 
 from __future__ import annotations

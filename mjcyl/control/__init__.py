@@ -13,8 +13,11 @@ CONTROLLERS = ("su", "dp", "dqn")
 NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"}
 
 
-def make_controller(name: str, env, policy: str | Path | None = None, progress: bool = True) -> Controller:
-    """The controller `name` for the env's cylinder, torque limit, target and action type."""
+def make_controller(
+    name: str, env, policy: str | Path | None = None, progress: bool = True, trust_policy: bool = False
+) -> Controller:
+    """The controller `name` for the env's cylinder, torque limit, target and action type. A DQN
+    policy file is read as plain data unless `trust_policy` (then unpickled: mjcyl.control.dqn)."""
     env = env.unwrapped
     if name == "su":
         su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
@@ -26,7 +29,8 @@ def make_controller(name: str, env, policy: str | Path | None = None, progress: 
     if name == "dp":
         solution = cached_solve(env.cylinder, env.tau_max, env.theta0, env.theta_ref, progress=progress)
         return DPController(solution)
-    return load_policy(policy if policy is not None else shipped_policy(env.task), env.task, env.theta_ref)
+    path = policy if policy is not None else shipped_policy(env.task)
+    return load_policy(path, env.task, env.theta_ref, trust=trust_policy)
 
 
 __all__ = [

@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -31,7 +30,7 @@ import numpy as np
 import scipy.sparse
 
 from analytic import EllipticCylinder
-from mjcyl.files import write_atomic
+from mjcyl.files import cache_dir, write_atomic
 from mjcyl.timing import EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
@@ -164,13 +163,6 @@ class DPController:
 
 
 # -- the cache: one npz per cylinder, torque limit, target, grid and solver version ---------------
-def cache_dir() -> Path:
-    """$MJCYL_CACHE, else $XDG_CACHE_HOME/mjcyl, else ~/.cache/mjcyl."""
-    if os.environ.get("MJCYL_CACHE"):
-        return Path(os.environ["MJCYL_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "mjcyl"
-
-
 def cached_solve(
     cylinder: EllipticCylinder,
     tau_max: float,
@@ -201,7 +193,7 @@ def cached_solve(
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     path = (directory or cache_dir()) / "dp" / f"dp-{digest}.npz"
     if path.is_file():
-        with np.load(path) as data:
+        with np.load(path, allow_pickle=False) as data:  # a cache may come from elsewhere: no pickles
             meta = json.loads(str(data["meta"]))
             return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"])
     solution = solve(cylinder, tau_max, theta_ref, grid, dt, substeps, horizon, progress)

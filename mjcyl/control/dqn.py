@@ -1,7 +1,9 @@
 """A trained stable-baselines3 DQN policy as a controller, with a check of what it was trained for.
 
-Policies written by `mjcyl train` carry a `mjcyl` attribute (saved inside the zip by SB3 with the
-model's other attributes): the task, backend, cylinder and config they were trained with.
+Policies written by `mjcyl train` carry a `mjcyl` attribute (saved inside the zip by SB3, as plain
+JSON, with the model's other attributes): the task, backend, cylinder and config they were trained
+with. A policy file is read as plain data (mjcyl.control.policy_file), never unpickled, unless the
+caller trusts it (`trust=True`, the CLI's --trust-policy): then stable-baselines3's DQN.load.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from mjcyl.control.policy_file import read_policy
 
 # Loaded over what a policy zip says about training, so loading sets up no replay buffer.
 INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_steps": 1, "buffer_size": 1}
@@ -46,21 +50,14 @@ class DQNController:
             return int(self.model.q_net(obs).argmax())
 
 
-def load_policy(path: str | Path, task: str, theta_ref: float) -> DQNController:
-    """The DQN saved at `path` as a controller for `task`; warns if it was trained for another task."""
+def load_policy(path: str | Path, task: str, theta_ref: float, trust: bool = False) -> DQNController:
+    """The DQN saved at `path` as a controller for `task`; warns if it was trained for another task.
+    Read as plain data (weights and JSON, nothing executable); with `trust`, by DQN.load, which
+    unpickles the file's serialized entries and so runs any code in them."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"policy file {str(path)!r} not found")
-    from stable_baselines3 import DQN
-
-    try:
-        with warnings.catch_warnings():
-            # Shipped policies leave out the optimizer state (it is for training on); SB3 takes
-            # that for a file of SB3 < 2.4 and says so. Nothing is missing for playing them.
-            warnings.filterwarnings("ignore", message="You are probably loading a DQN model saved with SB3")
-            model = DQN.load(path, device="cpu", custom_objects=INFERENCE_ONLY)
-    except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
-        raise ValueError(f"{str(path)!r} is not a stable-baselines3 DQN policy: {exc}") from None
+    model = _load_trusted(path) if trust else read_policy(path)
     controller = DQNController(model, theta_ref, path)
     # One torch thread: one observation through a 256 x 256 MLP takes tens of µs on one, but
     # milliseconds when its threads wait for a core that other work holds.
@@ -69,3 +66,16 @@ def load_policy(path: str | Path, task: str, theta_ref: float) -> DQNController:
     if trained is not None and trained != task:
         warnings.warn(f"policy {str(path)!r} was trained for task {trained!r}, not {task!r}", stacklevel=2)
     return controller
+
+
+def _load_trusted(path: Path):
+    from stable_baselines3 import DQN
+
+    try:
+        with warnings.catch_warnings():
+            # Shipped policies leave out the optimizer state (it is for training on); SB3 takes
+            # that for a file of SB3 < 2.4 and says so. Nothing is missing for playing them.
+            warnings.filterwarnings("ignore", message="You are probably loading a DQN model saved with SB3")
+            return DQN.load(path, device="cpu", custom_objects=INFERENCE_ONLY)
+    except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
+        raise ValueError(f"{str(path)!r} is not a stable-baselines3 DQN policy: {exc}") from None

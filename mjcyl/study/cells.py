@@ -105,7 +105,7 @@ def trajectory(record: dict, backend: str):
 def load_cell(path: Path) -> dict:
     """A stored cell: its JSON, with `trajectories` read back from the .npz beside it."""
     record = json.loads(Path(path).read_text())
-    with np.load(Path(path).with_suffix(".npz")) as data:
+    with np.load(Path(path).with_suffix(".npz"), allow_pickle=False) as data:  # a study may come from elsewhere
         record["trajectories"] = {
             backend: {name: data[f"{backend}_{name}"] for name in TRAJECTORY_FIELDS}
             for backend in BACKENDS

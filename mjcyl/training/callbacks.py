@@ -21,7 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mjcyl.control.dqn import DQNController
 from mjcyl.env import EllipticCylinderEnv
-from mjcyl.files import write_atomic
+from mjcyl.files import sign, signed, write_atomic
 from mjcyl.paper import beats_paper_rl
 from mjcyl.rollout import rollout
 
@@ -291,20 +291,40 @@ class Checkpoint(BaseCallback):
         self.model.save_replay_buffer(folder / "replay.pkl")
         state = {name: part.state() for name, part in self.parts.items()}
         state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last)
+        state["signature"] = sign(_pickled(folder))  # --resume unpickles these only if it checks
         _write_json_atomic(self.directory / "checkpoint.json", state)
         for old in self.directory.glob("ckpt-*"):
             if old != folder:
                 shutil.rmtree(old, ignore_errors=True)
 
 
-def read_checkpoint(directory: Path) -> dict | None:
-    """The state of the newest complete checkpoint in `directory`, or None."""
+def read_checkpoint(directory: Path, trust: bool = False) -> dict | None:
+    """The state of the newest complete checkpoint in `directory`, or None. Its model and replay
+    buffer can only be unpickled, so unless `trust`, they must carry the signature that this
+    user's mjcyl put on them when it wrote them (mjcyl.files.sign): a checkpoint from elsewhere,
+    or changed since, raises UntrustedFileError instead of running whatever it holds."""
     index = directory / "checkpoint.json"
     if not index.is_file():
         return None
     state = json.loads(index.read_text())
-    state["folder"] = directory / state["folder"]
+    folder = directory / Path(str(state["folder"])).name  # a name inside `directory`, nothing else
+    if not trust and not signed(_pickled(folder), state.get("signature")):
+        raise UntrustedFileError(
+            f"the checkpoint in {str(folder)!r} was not written by mjcyl for this user, or was changed since "
+            "(its signature does not check); --resume unpickles its model and replay buffer, which runs any "
+            "code in them. If you trust whoever made it, pass --trust-checkpoint"
+        )
+    state["folder"] = folder
     return state
+
+
+class UntrustedFileError(ValueError):
+    """A file that only unpickling can read, not known to be this user's own."""
+
+
+def _pickled(folder: Path) -> dict[str, Path]:
+    """The files of a checkpoint that only pickle reads."""
+    return {"model.zip": folder / "model.zip", "replay.pkl": folder / "replay.pkl"}
 
 
 def truncate_csv(path: Path, timesteps: int) -> None:

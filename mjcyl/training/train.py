@@ -151,9 +151,12 @@ def train(
     out: Path | None = None,
     resume: bool = False,
     progress: bool = True,
+    trust_checkpoint: bool = False,
     **cylinder: float,
 ) -> dict:
-    """Train a DQN on `task` and return a summary (also written to DIR/summary.json)."""
+    """Train a DQN on `task` and return a summary (also written to DIR/summary.json). With `resume`,
+    go on from the checkpoint in `out`, which is unpickled: it must be one this user's mjcyl wrote
+    (signed), unless `trust_checkpoint`."""
     config = config or FAST
     get_task(task)
     if backend not in BACKENDS:
@@ -167,7 +170,7 @@ def train(
     defaults = inspect.signature(EllipticCylinderEnv).parameters  # the env's defaults, stated once
     env_kwargs = {name: float(cylinder.get(name, defaults[name].default)) for name in CYLINDER_ARGS}
     out = Path(out) if out is not None else default_run_dir(task, backend, config, seed)
-    checkpoint = read_checkpoint(out / "checkpoint") if resume else None
+    checkpoint = read_checkpoint(out / "checkpoint", trust=trust_checkpoint) if resume else None
     if resume and checkpoint is None:
         raise FileNotFoundError(f"--resume: no checkpoint in {str(out / 'checkpoint')!r} to resume from")
     if not resume and (out / "log.csv").exists():
