@@ -196,7 +196,8 @@ model = DQN("MlpPolicy", env, learning_starts=64, batch_size=32, seed=0, device=
 model.learn(300)
 if importlib.util.find_spec("triton") is not None:  # the default (CUDA) torch build brings it
     import triton  # noqa: F401  (torch imports it lazily; import it for certain)
-print("triton" if "triton" in sys.modules else "no triton", float(picture.std()), float(env.render().std()))
+loaded = "triton._C.libtriton" in sys.modules  # the library with its own LLVM (not a stub torch may set)
+print("triton" if loaded else "no-triton", float(picture.std()), float(env.render().std()))
 """
 
 
