@@ -119,15 +119,16 @@ def _train(args: argparse.Namespace) -> int:
     from mjcyl.training.train import default_run_dir
 
     config = get_config(args.config).override(args.set)
+    out = args.out or default_run_dir(args.task, args.backend, config, args.seed)
     if not args.resume:  # --resume reads a run that is there, and says so if it is not
-        _folder(args, args.out or default_run_dir(args.task, args.backend, config, args.seed))
+        _folder(args, out)
     summary = train(
         args.task,
         backend=args.backend,
         config=config,
         seed=args.seed,
         timesteps=args.timesteps,
-        out=args.out,
+        out=out,
         resume=args.resume,
         trust_checkpoint=args.trust_checkpoint,
         **_cylinder(args),

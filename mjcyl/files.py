@@ -25,10 +25,11 @@ def output_folder(path: str | Path) -> tuple[Path, list[Path]]:
     check every command makes before its work, so a bad location fails at once, not after it.
     Returns the folder and the folders created."""
     path = Path(path).expanduser()
-    for folder in (*reversed(path.parents), path):
+    chain = (*reversed(path.parents), path)
+    for folder in chain:
         if folder.exists() and not folder.is_dir():
             raise OutputError(f"cannot write into {str(path)!r}: {str(folder)!r} is a file, not a folder")
-    missing = [folder for folder in (*reversed(path.parents), path) if not folder.exists()]
+    missing = [folder for folder in chain if not folder.exists()]
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as error:

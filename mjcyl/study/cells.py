@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import tempfile
 import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ from mjcyl.files import json_default, write_atomic
 from mjcyl.study.grid import BACKENDS, Cell
 
 TRAJECTORY_FIELDS = ("t", "theta", "omega", "tau", "x", "z")
+RUNS_LOG = "runs.json"  # one entry per invocation that ran cells: when, how long, on how many workers
 
 
 def run_cell(cell: Cell) -> dict:
@@ -112,6 +115,30 @@ def load_cell(path: Path) -> dict:
             if f"{backend}_t" in data
         }
     return record
+
+
+def log_run(out: Path, started: float, wall_s: float, executor: str, workers: int, counts: dict) -> None:
+    """Append an invocation of run_cells to DIR/runs.json (the report sums their wall times: a study run in parts)."""
+    runs = load_runs(out)
+    runs.append(
+        {
+            "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
+            "wall_s": round(wall_s, 1),
+            "executor": executor,
+            "workers": workers,
+            "cells_run": counts["run"],
+            "skipped": counts["skipped"],
+            "failed": len(counts["failed"]),
+            "cpus": os.cpu_count(),
+        }
+    )
+    write_atomic(Path(out) / RUNS_LOG, lambda f: f.write(json.dumps(runs, indent=1).encode()))
+
+
+def load_runs(out: Path) -> list[dict]:
+    """The invocations log_run() recorded in DIR (none for a study from before it)."""
+    path = Path(out) / RUNS_LOG
+    return json.loads(path.read_text()) if path.is_file() else []
 
 
 def _read_columns(path: Path, names: tuple[str, ...]) -> dict[str, list]:

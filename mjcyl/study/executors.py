@@ -8,7 +8,6 @@ loses only the cells in flight.
 from __future__ import annotations
 
 import ctypes
-import json
 import multiprocessing
 import os
 import signal
@@ -16,15 +15,12 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from datetime import datetime, timezone
 from pathlib import Path
 
-from mjcyl.files import write_atomic
-from mjcyl.study.cells import is_done, run_cell, store_cell
+from mjcyl.study.cells import is_done, log_run, run_cell, store_cell
 from mjcyl.study.grid import Cell
 
 EXECUTORS = ("local", "ray")
-RUNS_LOG = "runs.json"  # one entry per invocation that ran cells: when, how long, on how many workers
 
 
 def run_cells(
@@ -71,25 +67,6 @@ def run_cells(
             bar.close()
         log_run(out, started, time.perf_counter() - clock, executor, workers, counts)
     return counts
-
-
-def log_run(out: Path, started: float, wall_s: float, executor: str, workers: int, counts: dict) -> None:
-    """Append this invocation to DIR/runs.json (the report sums their wall times: a study run in parts)."""
-    path = Path(out) / RUNS_LOG
-    runs = json.loads(path.read_text()) if path.is_file() else []
-    runs.append(
-        {
-            "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
-            "wall_s": round(wall_s, 1),
-            "executor": executor,
-            "workers": workers,
-            "cells_run": counts["run"],
-            "skipped": counts["skipped"],
-            "failed": len(counts["failed"]),
-            "cpus": os.cpu_count(),
-        }
-    )
-    write_atomic(path, lambda f: f.write(json.dumps(runs, indent=1).encode()))
 
 
 def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:

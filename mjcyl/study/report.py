@@ -3,7 +3,6 @@ beat the paper, and the figures. Every number but the paper's comes from a store
 
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -11,8 +10,7 @@ import numpy as np
 
 from mjcyl import paper, plots
 from mjcyl.files import write_atomic
-from mjcyl.study.cells import load_cell, trajectory
-from mjcyl.study.executors import RUNS_LOG
+from mjcyl.study.cells import load_cell, load_runs, trajectory
 from mjcyl.study.grid import ALL_TASKS, BACKENDS, SWEEP_TASKS
 
 PAPER_EPISODE_STEPS = 2048  # the paper counts training in episodes of 2048 steps
@@ -121,8 +119,7 @@ def _preamble(results: Results) -> str:
     dqn = [r for r in records if r["cell"]["method"] == "dqn"]
     config = dqn[0]["training"]["config"] if dqn else "–"
     wall = sum(r["wall_s"] for r in records)
-    runs_path = results.out / RUNS_LOG
-    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
+    runs = load_runs(results.out)
     took = ""
     if runs:
         workers = "/".join(str(w) for w in sorted({r["workers"] for r in runs}))

@@ -83,6 +83,7 @@ class EpisodeLog(BaseCallback):
         self.pending_eval: dict | None = None
         self.elapsed = 0.0  # wall seconds of training, over resumes
         self._recent: deque[float] = deque(maxlen=20)
+        self._bar = None  # the progress bar, from the start of training until close()
 
     def _on_training_start(self) -> None:
         n = self.training_env.num_envs
@@ -136,7 +137,7 @@ class EpisodeLog(BaseCallback):
     def close(self) -> None:
         """End the progress bar's line and the log (also when training raised: SB3 then skips
         _on_training_end)."""
-        if getattr(self, "_bar", None) is not None:
+        if self._bar is not None:
             self._bar.close()
             self._file.close()
             self._bar = None
