@@ -6,5 +6,6 @@ dx/dθ = +h(θ) (positive θ rolls towards +x).
 """
 
 from analytic.cylinder import EllipticCylinder
+from analytic.plant import ACTUATIONS, CONTACTS, Plant
 
-__all__ = ["EllipticCylinder"]
+__all__ = ["ACTUATIONS", "CONTACTS", "EllipticCylinder", "Plant"]

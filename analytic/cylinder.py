@@ -54,7 +54,8 @@ class EllipticCylinder:
             raise ValueError(f"g must be >= 0 m/s^2, got {self.g}")
         object.__setattr__(self, "_fourier", self._height_fourier_coefficients())
         a2, b2, m = self.a**2, self.b**2, self.mass
-        object.__setattr__(self, "_k", (a2, b2, m * a2, m * b2, m * self.g * (a2 - b2), m * a2 * b2 * (a2 - b2)))
+        k = (a2, b2, m * a2, m * b2, m * self.g * (a2 - b2), m * a2 * b2 * (a2 - b2), self.inertia_center)
+        object.__setattr__(self, "_k", k)
 
     # -- constants ---------------------------------------------------------------------------
     @property
@@ -137,14 +138,14 @@ class EllipticCylinder:
 
     def _rates(self, theta: ArrayLike, omega: ArrayLike, tau: ArrayLike):
         """(θ̇, θ̈, ẋ): the whole right-hand side with one sin/cos and one sqrt (the hot path)."""
-        t = _trig(theta)
+        t = math if isinstance(theta, float) else np
         s, c = t.sin(theta), t.cos(theta)
-        a2, b2, ma2, mb2, k_p, k_f = self._k
+        a2, b2, ma2, mb2, k_p, k_f, i_c = self._k
         a2s2, b2c2 = a2 * s * s, b2 * c * c
         d = a2s2 + b2c2
         h = d**0.5
         sc = s * c
-        inertia = self.inertia_center + (ma2 * a2s2 + mb2 * b2c2) / d
+        inertia = i_c + (ma2 * a2s2 + mb2 * b2c2) / d
         return omega, (tau - k_p * sc / h - k_f * sc * omega * omega / (d * d)) / inertia, h * omega
 
     # -- integration -------------------------------------------------------------------------

@@ -1,40 +1,80 @@
-"""Two models of the same rolling cylinder behind one small interface.
+"""Two models of the same plant behind one small interface.
 
-A backend holds the state, advances it by one control period under a held torque, and reports
-θ, θ̇, the center (x, z) and diagnostics. The analytic one integrates the Linden ODE (RK4, 1 ms
-substeps); the MuJoCo one steps an ellipsoid-on-plane contact model.
+A backend holds the state, advances it by one control period with the actuator's command held,
+and reports θ, θ̇, the center (x, z), the contact forces (N, F), what the contact does and
+diagnostics. The analytic one integrates the Linden ODE with the plant's terms (RK4, 1 ms
+substeps); the MuJoCo one steps an ellipsoid-on-plane contact model built for the same plant.
 """
 
 from __future__ import annotations
 
 import math
 
-from analytic import EllipticCylinder
+from analytic import Plant
 from mjcyl.model import ContactOptions, Physics, load_model
+
+# MuJoCo's contact labels (measured: docs/validation.md). Its friction force sits on the cone's
+# edge from the first physics step of a slip (a slip speed would lag by up to 9 ms at 1e-3 m/s, and
+# its soft contact creeps at up to 1.5e-3 m/s while rolling); the contact flickers off for single
+# physics steps in fast rolling with gaps below 1e-7 m, while a real flight opens a gap.
+SLIP_SATURATION = 0.999  # |F| ≥ this × μ N: slipping
+AIRBORNE_GAP = 1e-6  # m: the center this far above h(θ): airborne
 
 
 class AnalyticBackend:
+    """The rolling model holds while N > 0 and |F| ≤ μ N; `contact` says when it stopped holding."""
+
     name = "analytic"
 
-    def __init__(self, cylinder: EllipticCylinder, tau_max: float, control_dt: float, substeps: int = 10) -> None:
-        self.cylinder = cylinder
-        self.tau_max = tau_max
+    def __init__(self, plant: Plant, control_dt: float, substeps: int = 10) -> None:
+        self.plant = plant
+        self.tau_max = plant.tau_max
         self.control_dt = control_dt
         self.substeps = substeps
         self.reset(0.0, 0.0)
 
     def reset(self, theta: float, omega: float) -> None:
         self.theta, self.omega, self.x, self.time = float(theta), float(omega), 0.0, 0.0
+        self.actuator = self.plant.off()
+        self.broke = None  # what the contact did where the rolling model stopped holding
 
-    def step(self, tau: float) -> None:
-        self.theta, self.omega, self.x = self.cylinder.advance(
-            self.theta, self.omega, self.x, tau, self.control_dt, self.substeps
+    def step(self, command: tuple[float, ...]) -> None:
+        p = self.plant
+        start = (self.theta, self.omega, self.x, self.actuator)
+        self.theta, self.omega, self.x, self.actuator = p.advance(
+            *start[:3], command, start[3], self.control_dt, self.substeps
         )
         self.time += self.control_dt
+        if max(abs(start[1]), abs(self.omega)) >= p.safe_speed:
+            self.broke = self._check_substeps(start, command)
+
+    def _check_substeps(self, start: tuple, command: tuple) -> str | None:
+        """Step again, one substep at a time (only for the labels: the state is the whole step's),
+        and return the first contact that is not rolling, if any."""
+        theta, omega, x, actuator = start
+        dt = self.control_dt / self.substeps
+        for _ in range(self.substeps):
+            theta, omega, x, actuator = self.plant.advance(theta, omega, x, command, actuator, dt, 1)
+            label = self.plant.contact(*self.plant.contact_forces(theta, omega, actuator))
+            if label != "rolling":
+                return label
+        return None
 
     @property
     def z(self) -> float:
-        return self.cylinder.center_height(self.theta)
+        return self.plant.cylinder.center_height(self.theta)
+
+    @property
+    def actuator_torque(self) -> float:
+        return self.plant.applied_torque(self.theta, self.actuator)
+
+    @property
+    def contact_force(self) -> tuple[float, float]:
+        return self.plant.contact_forces(self.theta, self.omega, self.actuator)
+
+    def contact(self, normal: float, friction: float) -> str:
+        """What the contact does at the end of the step, or where it first stopped rolling within it."""
+        return self.broke or self.plant.contact(normal, friction)
 
     def diagnostics(self) -> dict:
         return {}
@@ -44,14 +84,14 @@ class AnalyticBackend:
 
 
 class MujocoBackend:
+    """MuJoCo simulates on through slip and flight; `contact` labels what it does."""
+
     name = "mujoco"
 
-    def __init__(
-        self, cylinder: EllipticCylinder, tau_max: float, control_dt: float, contact: ContactOptions | None = None
-    ) -> None:
-        self.cylinder = cylinder
-        self.physics = Physics(load_model(cylinder.mass, cylinder.a, cylinder.b, tau_max, contact))
-        self.tau_max = self.physics.tau_max  # read back from the actuator's ctrlrange
+    def __init__(self, plant: Plant, control_dt: float, contact: ContactOptions | None = None) -> None:
+        self.plant = plant
+        self.physics = Physics(load_model(plant, contact))
+        self.tau_max = self.physics.tau_max  # read back from the actuator
         self.control_dt = control_dt
         n = control_dt / self.physics.model.opt.timestep
         if abs(n - round(n)) > 1e-9:
@@ -61,12 +101,13 @@ class MujocoBackend:
 
     def reset(self, theta: float, omega: float) -> None:
         # Start touching the plane and rolling without slip, so no impact or slip transient.
-        vx, vz = self.cylinder.center_velocity(theta, omega)
-        self.physics.set_state(theta, omega, 0.0, self.cylinder.center_height(theta), vx, vz)
+        cylinder = self.plant.cylinder
+        vx, vz = cylinder.center_velocity(theta, omega)
+        self.physics.set_state(theta, omega, 0.0, cylinder.center_height(theta), vx, vz)
         self._theta0 = float(theta)
 
-    def step(self, tau: float) -> None:
-        self.physics.step(tau, self.control_dt)
+    def step(self, command: tuple[float, ...]) -> None:
+        self.physics.step(command, self.control_dt)
 
     @property
     def theta(self) -> float:
@@ -88,11 +129,28 @@ class MujocoBackend:
     def time(self) -> float:
         return self.physics.time
 
+    @property
+    def actuator_torque(self) -> float:
+        return self.plant.applied_torque(self.theta, self.physics.actuator_state)
+
+    @property
+    def contact_force(self) -> tuple[float, float]:
+        return self.physics.contact_force
+
+    def contact(self, normal: float, friction: float) -> str:
+        """ "airborne" where the center is AIRBORNE_GAP above h(θ), "slipping" where the friction
+        force is at the cone's edge, else "rolling"."""
+        if self.z - self.plant.cylinder.center_height(self.theta) > AIRBORNE_GAP:
+            return "airborne"
+        if not normal > 0.0:  # a flicker of the contact, without a gap
+            return "rolling"
+        return "slipping" if abs(friction) >= SLIP_SATURATION * self.plant.friction * normal else "rolling"
+
     def diagnostics(self) -> dict:
         """Penetration [m] and slip [m]: x minus the no-slip rolled distance since reset."""
         return {
             "penetration": self.physics.penetration(),
-            "slip": self.x - self.cylinder.rolled_distance(self.theta, self._theta0),
+            "slip": self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0),
         }
 
     def diverged(self) -> bool:

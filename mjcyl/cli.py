@@ -18,7 +18,6 @@ def _demo(args: argparse.Namespace) -> int:
     portrait and its metrics beside the paper's and the DP optimum's."""
     out = _folder(args, args.out_dir)
     gl.check()  # before the work: no GL is a one-line error, not one after a minute
-    from analytic import EllipticCylinder
     from mjcyl import plots
     from mjcyl.control import shipped_policy
     from mjcyl.evaluate import comparison, evaluate
@@ -32,8 +31,9 @@ def _demo(args: argparse.Namespace) -> int:
         controller, label = "dp", "DP (no DQN shipped)"
     result, traj = evaluate(controller, task=args.task, backend=args.backend)
     optimum = result if controller == "dp" else evaluate("dp", task=args.task, backend=args.backend)[0]
-    cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
-    video = render_video(traj, cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION)
+    video = render_video(
+        traj, _plant_of(result).cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION
+    )
     title = f"{label}, {args.task} ({args.backend}): ISE {result['ise']:.3f} rad² s"
     phase = plots.phase(traj, out / "demo_phase.png", title)
 
@@ -62,15 +62,13 @@ def _demo(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     _file(args, args.out, ".mp4")
     gl.check()
-    from analytic import EllipticCylinder
     from mjcyl.evaluate import table
     from mjcyl.render import render_video
 
     result, traj = _episode(args)
-    cylinder = EllipticCylinder(result["mass"], result["a"], result["b"])
     video = render_video(
         traj,
-        cylinder,
+        _plant_of(result).cylinder,
         result["tau_max"],
         args.out,
         fps=args.fps,
@@ -131,7 +129,7 @@ def _train(args: argparse.Namespace) -> int:
         out=out,
         resume=args.resume,
         trust_checkpoint=args.trust_checkpoint,
-        **_cylinder(args),
+        **_plant(args),
     )
     print(json.dumps(summary, indent=1, default=str))
     return 0
@@ -148,7 +146,7 @@ def _episode(args: argparse.Namespace):
         policy=args.policy,
         action_type=args.action_type,
         trust_policy=args.trust_policy,
-        **_cylinder(args),
+        **_plant(args),
     )
 
 
@@ -193,9 +191,30 @@ def _say_created(args: argparse.Namespace, created: list[Path]) -> None:
         print(f"mjcyl {args.command}: created the folder {created[-1].resolve()}", file=sys.stderr)
 
 
-def _cylinder(args: argparse.Namespace) -> dict:
-    """The cylinder options given on the command line; the env's defaults fill the rest."""
-    return {name: getattr(args, name) for name in ("mass", "a", "b", "tau_max") if getattr(args, name) is not None}
+PLANT_OPTIONS = (
+    "mass",
+    "a",
+    "b",
+    "tau_max",
+    "viscous",
+    "rolling_resistance",
+    "friction",
+    "actuator_lag",
+    "actuation",
+    "magnet_angle",
+)  # analytic.Plant's values (tested equal): not imported, so --help needs no numpy
+
+
+def _plant(args: argparse.Namespace) -> dict:
+    """The plant's values given on the command line; the ideal plant's defaults fill the rest."""
+    return {name: getattr(args, name) for name in PLANT_OPTIONS if getattr(args, name) is not None}
+
+
+def _plant_of(result: dict):
+    """The plant an evaluation ran on, from its result."""
+    from analytic import Plant
+
+    return Plant(**{name: result[name] for name in Plant.names() if name in result})
 
 
 CONTROLLER_HELP = (
@@ -207,10 +226,52 @@ CREATES = "missing folders are created"
 
 
 def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--mass", type=_positive, metavar="KG", help="cylinder mass, kg (default 0.020)")
-    parser.add_argument("--a", type=_positive, metavar="M", help="semi-major axis, m (default 0.034)")
-    parser.add_argument("--b", type=_positive, metavar="M", help="semi-minor axis, m (default 0.026)")
-    parser.add_argument("--tau-max", type=_positive, metavar="NM", help="torque limit, N m (default 1e-3)")
+    group = parser.add_argument_group("the plant (SI units; the defaults are the paper's ideal cylinder)")
+    group.add_argument("--mass", type=_positive, metavar="KG", help="cylinder mass, kg (default 0.020)")
+    group.add_argument("--a", type=_positive, metavar="M", help="semi-major axis, m (default 0.034)")
+    group.add_argument("--b", type=_positive, metavar="M", help="semi-minor axis, m (default 0.026)")
+    group.add_argument(
+        "--tau-max", type=_positive, metavar="NM", help="torque limit (with a field: the magnet's), N m (default 1e-3)"
+    )
+    group.add_argument(
+        "--viscous",
+        type=_non_negative,
+        metavar="C",
+        help="viscous damping c, N m s/rad: a torque -c omega (default 0; "
+        "3e-5 damps the rocking by a ratio of about 0.05)",
+    )
+    group.add_argument(
+        "--rolling-resistance",
+        type=_non_negative,
+        metavar="M",
+        help="Coulomb rolling resistance mu_r, m: a couple "
+        "-mu_r N sgn(omega), sticking at rest (default 0; 1e-4 to 1e-3 for hard materials)",
+    )
+    group.add_argument(
+        "--friction",
+        type=_positive,
+        metavar="MU",
+        help="Coulomb friction of the plane (default 1); the analytic "
+        "backend ends the episode when the cylinder would slip",
+    )
+    group.add_argument(
+        "--actuator-lag",
+        type=_non_negative,
+        metavar="S",
+        help="first-order lag T of the actuator, s (default 0; an electromagnet's L/R)",
+    )
+    group.add_argument(
+        "--actuation",
+        choices=["torque", "field"],
+        help="torque (default): an ideal torque source; field: a uniform "
+        "magnetic field on a magnet in the cylinder, tau = tau_max sin(psi - theta - magnet_angle)",
+    )
+    group.add_argument(
+        "--magnet-angle",
+        type=float,
+        metavar="RAD",
+        help="--actuation field: the magnet's angle from the semi-major axis, rad (default 0)",
+    )
 
 
 def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
@@ -252,6 +313,13 @@ def _positive(text: str) -> float:
     value = float(text)
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value
 
 

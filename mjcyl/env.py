@@ -8,10 +8,9 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from analytic import EllipticCylinder
+from analytic import Plant
 from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
-from mjcyl.model import check_parameters
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -36,8 +35,11 @@ class EllipticCylinderEnv(gym.Env):
     ## Action Space
     `action_type="discrete"` (the paper's): `Discrete(3)`, 0 → −τ_max, 1 → 0, 2 → +τ_max.
     `action_type="continuous"`: `Box([-τ_max], [τ_max])` in N m, saturated at ±τ_max.
-    The torque is held for one control step of 10 ms (ten 1 ms physics steps on the analytic
-    backend; MuJoCo's timestep is set in the model).
+    The command is held for one control step of 10 ms (ten 1 ms physics steps on the analytic
+    backend; MuJoCo's timestep is set in the model). With `actuation="field"` the actions place a
+    uniform field of full strength: discrete 0 / 2 put it 90° behind / ahead of the magnet as
+    measured at the start of the step (−τ_max / +τ_max then, falling off as the cylinder turns) and
+    1 switches it off; continuous actions are the field's angle ψ ∈ `Box([-π], [π])` [rad].
 
     ## Observation Space
     `Box(-3.4e38, 3.4e38, (3,), float32)` (unbounded in effect):
@@ -57,18 +59,26 @@ class EllipticCylinderEnv(gym.Env):
     ## Episode End
     Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state, or
     |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
+    The analytic backend describes rolling only: when the normal force would be negative
+    ("airborne") or the friction force beyond μ N ("slipping") at the end of a step, it truncates
+    with that in `info["contact"]` (reset before stepping on); MuJoCo simulates on and says the same.
 
     ## Info
-    theta, omega (float64), tau (N m applied), x, z (center in m: x the horizontal travel since
-    reset, z the height above the plane), time (s), diverged, the reward terms, and for MuJoCo
+    theta, omega (float64), tau (N m commanded; with a field, its torque at the start of the step),
+    tau_applied (N m, the actuator's torque at the end of the step: differs with lag or a field),
+    x, z (center in m: x the horizontal travel since reset, z the height above the plane), time (s),
+    normal_force and friction_force (N, the plane's force on the cylinder, friction along +x),
+    contact ("rolling" | "slipping" | "airborne"), diverged, the reward terms, and for MuJoCo
     `penetration` (m) and `slip` (m: x minus the rolled distance ∫h dθ since reset).
 
     ## Arguments
-    task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), mass (kg), a, b (m),
-    tau_max (N m), reward ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"),
-    render_mode (None | "rgb_array": render() returns the picture of mjcyl.render), theta0 and
-    theta_ref (rad; override the task's), episode_steps (2048), width and height (pixels of the
-    picture, 640 x 480).
+    task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), plant (an
+    `analytic.Plant`; default the paper's ideal cylinder), or any of its values by name, which
+    replace the plant's: mass (kg), a, b (m), tau_max (N m), viscous (N m s/rad), rolling_resistance
+    (m), friction (μ), actuator_lag (s), actuation ("torque" | "field"), magnet_angle (rad); reward
+    ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
+    "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad; override
+    the task's), episode_steps (2048), width and height (pixels of the picture, 640 x 480).
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
@@ -77,10 +87,7 @@ class EllipticCylinderEnv(gym.Env):
         self,
         task: str = "h2v",
         backend: str = "mujoco",
-        mass: float = 0.020,
-        a: float = 0.034,
-        b: float = 0.026,
-        tau_max: float = 1e-3,
+        plant: Plant | None = None,
         reward: str = "normalized",
         action_type: str = "discrete",
         render_mode: str | None = None,
@@ -89,8 +96,10 @@ class EllipticCylinderEnv(gym.Env):
         episode_steps: int = EPISODE_STEPS,
         width: int = 640,
         height: int = 480,
+        **parameters,
     ) -> None:
         spec = get_task(task)
+        self.plant = make_plant(plant, **parameters)
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
         if reward not in rewards.REWARDS:
@@ -99,7 +108,6 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None, 'rgb_array']")
-        check_parameters(mass=mass, a=a, b=b, tau_max=tau_max)
         if not (isinstance(episode_steps, int) and episode_steps > 0):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
         self.theta0 = _finite("theta0", spec.theta0 if theta0 is None else theta0)
@@ -113,22 +121,25 @@ class EllipticCylinderEnv(gym.Env):
         self._renderer = None  # made on the first render()
         self._tau = 0.0  # the torque last applied, for the picture
         self.episode_steps = episode_steps
-        self.cylinder = EllipticCylinder(mass, a, b)
+        self.cylinder = self.plant.cylinder
         if backend == "mujoco":
-            self.backend = MujocoBackend(self.cylinder, tau_max, CONTROL_DT)
+            self.backend = MujocoBackend(self.plant, CONTROL_DT)
         else:
-            self.backend = AnalyticBackend(self.cylinder, tau_max, CONTROL_DT, ANALYTIC_SUBSTEPS)
+            self.backend = AnalyticBackend(self.plant, CONTROL_DT, ANALYTIC_SUBSTEPS)
         self.tau_max = self.backend.tau_max
         self._reward = rewards.REWARDS[reward]
 
         if action_type == "discrete":
             self.action_space = gym.spaces.Discrete(3)
+        elif self.plant.actuation == "field":
+            self.action_space = gym.spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float32)
         else:
             self.action_space = gym.spaces.Box(-self.tau_max, self.tau_max, shape=(1,), dtype=np.float32)
         big = np.finfo(np.float32).max  # unbounded in effect; finite so checkers accept it
         self.observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
         self._steps = 0
         self._diverged = False
+        self._broken = None  # the analytic model's contact label once it stopped holding
         self._obs = self._observation()
 
     # -- Gymnasium API -----------------------------------------------------------------------
@@ -144,14 +155,17 @@ class EllipticCylinderEnv(gym.Env):
         self._tau = 0.0
         self._steps = 0
         self._diverged = False
+        self._broken = None
         self._obs = self._observation()
         return self._obs.copy(), self._info(0.0)
 
     def step(self, action):
         if self._diverged:
             raise RuntimeError("the episode diverged; call reset() before step()")
-        tau = self.torque(action)
-        self.backend.step(tau)
+        if self._broken:
+            raise RuntimeError(f"the rolling model stopped holding ({self._broken}); call reset() before step()")
+        command, tau = self.command(action)
+        self.backend.step(command)
         self._tau = tau
         self._steps += 1
         truncated = self._steps >= self.episode_steps
@@ -167,6 +181,9 @@ class EllipticCylinderEnv(gym.Env):
             self._diverged = truncated = True
         info = self._info(tau)
         info.update({name: float(value) for name, value in terms.items()})
+        if info.get("contact", "rolling") != "rolling" and self.backend.name == "analytic":
+            self._broken = info["contact"]
+            truncated = True
         return self._obs.copy(), float(reward), False, truncated, info
 
     def render(self):
@@ -187,18 +204,31 @@ class EllipticCylinderEnv(gym.Env):
             self._renderer = None
 
     # -- helpers -----------------------------------------------------------------------------
-    def torque(self, action) -> float:
-        """Map an action to the applied torque [N m]: the one place where saturation happens."""
+    def command(self, action) -> tuple[tuple[float, ...], float]:
+        """Map an action to the actuator's command and the torque it asks for [N m] (with a field:
+        the torque at the start of the step): the one place where saturation happens."""
+        field = self.plant.actuation == "field"
         if self.action_type == "discrete":
             if isinstance(action, np.ndarray) and action.size == 1:
                 action = action.reshape(()).item()
             if not (isinstance(action, int | np.integer) and 0 <= action <= 2):
                 raise ValueError(f"invalid action {action!r}: expected 0 (-tau_max), 1 (0) or 2 (+tau_max)")
-            return (int(action) - 1) * self.tau_max
+            level = int(action) - 1
+            if not field:
+                return (level * self.tau_max,), level * self.tau_max
+            if level == 0:
+                return self.plant.off(), 0.0
+            psi = self.backend.theta + self.plant.magnet_angle + level * math.pi / 2
+            return self.plant.field_toward(psi), level * self.tau_max
         value = np.asarray(action, dtype=np.float64).reshape(-1)
+        what = "field angle in rad" if field else "torque in N m"
         if value.shape != (1,) or not np.isfinite(value[0]):
-            raise ValueError(f"invalid action {action!r}: expected one finite torque in N m")
-        return float(np.clip(value[0], -self.tau_max, self.tau_max))
+            raise ValueError(f"invalid action {action!r}: expected one finite {what}")
+        if not field:
+            tau = float(np.clip(value[0], -self.tau_max, self.tau_max))
+            return (tau,), tau
+        psi = float(np.clip(value[0], -math.pi, math.pi))
+        return self.plant.field_toward(psi), self.tau_max * math.sin(psi - self.backend.theta - self.plant.magnet_angle)
 
     def _observation(self) -> np.ndarray:
         return np.array([self.backend.theta, self.backend.omega, self.theta_ref], dtype=np.float32)
@@ -215,8 +245,24 @@ class EllipticCylinderEnv(gym.Env):
             "diverged": self._diverged,
         }
         if not self._diverged:
-            info.update(b.diagnostics())
+            normal, friction = b.contact_force
+            info.update(
+                tau_applied=b.actuator_torque,
+                normal_force=normal,
+                friction_force=friction,
+                contact=b.contact(normal, friction),
+                **b.diagnostics(),
+            )
         return info
+
+
+def make_plant(plant: Plant | None = None, **parameters) -> Plant:
+    """`plant` (default: the paper's ideal one) with the values named in `parameters` replaced."""
+    unknown = set(parameters) - set(Plant.names())
+    if unknown:
+        raise TypeError(f"unknown arguments {sorted(unknown)}; the plant's values are {list(Plant.names())}")
+    plant = plant or Plant()
+    return plant.replace(**parameters) if parameters else plant
 
 
 def _finite(name: str, value) -> float:

@@ -28,7 +28,7 @@ def evaluate(
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
     """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
-    backend, mass, a, b, tau_max: the env's defaults where not given). action_type defaults to the
+    backend, plant or any of its values: the env's defaults where not given). action_type defaults to the
     controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
     A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn)."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
@@ -40,14 +40,13 @@ def evaluate(
         "task": env.task,
         "backend": env.backend.name,
         "action_type": action_type,
-        "mass": env.cylinder.mass,
-        "a": env.cylinder.a,
-        "b": env.cylinder.b,
+        **{k: v for k, v in env.plant.to_dict().items() if k != "g"},
         "tau_max": env.tau_max,
         "theta0": env.theta0,
         "theta_ref": env.theta_ref,
         "steps": len(traj.tau),
         "diverged": traj.diverged,
+        "contact": next((i["contact"] for i in traj.info if i.get("contact", "rolling") != "rolling"), "rolling"),
         **traj.metrics(),
     }
     if controller == "dqn":
@@ -63,7 +62,10 @@ def table(result: dict) -> str:
         f"tau_max {result['tau_max']:g} N m, theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad, "
         f"{result['steps']} steps"
     )
-    lines = [head]
+    realism = realism_text(result)
+    lines = [head] + ([f"  plant: {realism}"] if realism else [])
+    if result.get("contact", "rolling") != "rolling":
+        lines.append(f"  the contact stopped rolling: {result['contact']}")
     for name, unit in UNITS.items():
         value = result[name]
         text = "never (outside 0.02 rad at the end)" if value is None else f"{value:.4g}"
@@ -71,6 +73,28 @@ def table(result: dict) -> str:
     if result["diverged"]:
         lines.append("  the episode diverged (non-finite state or |omega| > 1000 rad/s)")
     return "\n".join(lines)
+
+
+def realism_text(result: dict) -> str:
+    """The plant's values that differ from the ideal one, as text ('' for the ideal plant)."""
+    from analytic import Plant
+
+    ideal = Plant()
+    units = {
+        "viscous": "N m s/rad",
+        "rolling_resistance": "m",
+        "friction": "",
+        "actuator_lag": "s",
+        "magnet_angle": "rad",
+    }
+    parts = [
+        f"{name} {result[name]:g} {unit}".rstrip()
+        for name, unit in units.items()
+        if name in result and result[name] != getattr(ideal, name)
+    ]
+    if result.get("actuation", "torque") != "torque":
+        parts.insert(0, f"actuation {result['actuation']}")
+    return ", ".join(parts)
 
 
 def comparison(rows: list[tuple[str, dict]]) -> str:

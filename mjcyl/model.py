@@ -1,4 +1,4 @@
-"""The MJCF model: where it lives, loading it with m, a, b, τ_max, and named physics accessors."""
+"""The MJCF model: where it lives, loading it for a plant, and named physics accessors."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+
+from analytic import Plant
 
 _HERE = Path(__file__).resolve().parent
 # In a wheel the file ships inside the package (pyproject force-include); in a checkout or an
@@ -46,15 +48,19 @@ class ContactOptions:
     friction: float | None = None
 
 
-def load_spec(
-    mass: float = 0.020,
-    a: float = 0.034,
-    b: float = 0.026,
-    tau_max: float = 1e-3,
-    contact: ContactOptions | None = None,
-) -> mujoco.MjSpec:
-    """Read ellipse.xml and set the cylinder's mass, semi-axes and torque limit (SI units)."""
-    check_parameters(mass=mass, a=a, b=b, tau_max=tau_max)
+ROLLING_IMPRATIO = 100.0  # the elliptic cone's impratio with rolling resistance (see load_spec)
+FIELD_POLE = 0.01  # m: the magnet's poles sit this far either side of the center (only their torque matters)
+FIELD_ACTUATORS = ("field_x_north", "field_z_north", "field_x_south", "field_z_south")
+
+
+def load_spec(plant: Plant | None = None, contact: ContactOptions | None = None) -> mujoco.MjSpec:
+    """Read ellipse.xml and set the plant into it (SI units): the cylinder's mass, inertia and
+    semi-axes, the actuator, and the losses, each with MuJoCo's own mechanism:
+    viscous → the roll joint's damping; rolling_resistance → the contact's rolling friction
+    (condim 6); friction → the contact's sliding friction; actuator_lag → dyntype filterexact;
+    actuation "field" → the torque motor replaced by a magnet (see _field_actuators)."""
+    plant = plant or Plant()
+    mass, a, b = plant.mass, plant.a, plant.b
     spec = mujoco.MjSpec.from_file(str(model_path()))
     body = spec.body("cylinder")
     collision = spec.geom("collision")
@@ -70,20 +76,68 @@ def load_spec(
     stripe = spec.geom("stripe")
     stripe.size = [0.47 * a, stripe.size[1], 0.07 * b]
     stripe.pos = [0.47 * a, stripe.pos[1], 0.0]
-    spec.actuator("torque").ctrlrange = [-tau_max, tau_max]
+    motor = spec.actuator("torque")
+    motor.ctrlrange = [-plant.tau_max, plant.tau_max]
+    if plant.viscous:
+        spec.joint("roll").damping = [plant.viscous, 0.0, 0.0]  # linear; MuJoCo 4 adds polynomial terms
+    for name in CONTACT_GEOMS:  # MuJoCo mixes the two geoms' friction by their maximum
+        geom = spec.geom(name)
+        if plant.friction != 1.0:
+            geom.friction[0] = plant.friction
+        if plant.rolling_resistance:
+            geom.condim = 6
+            geom.friction[2] = plant.rolling_resistance
+    if plant.rolling_resistance:
+        # The pyramidal cone's rolling friction acts like a viscous one near rest (no sticking: 10-17 %
+        # late to rest); the elliptic cone with a high impratio sticks, creeping 3e-4 rad in 5 s
+        # (scripts/validate_models.py, docs/validation.md).
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = ROLLING_IMPRATIO
+    actuators = [motor]
+    if plant.actuation == "field":
+        spec.delete(motor)
+        actuators = _field_actuators(spec, plant)
+    if plant.actuator_lag:
+        for actuator in actuators:
+            actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            actuator.dynprm[0] = plant.actuator_lag
     _apply_contact(spec, contact or ContactOptions())
     return spec
 
 
-def load_model(
-    mass: float = 0.020,
-    a: float = 0.034,
-    b: float = 0.026,
-    tau_max: float = 1e-3,
-    contact: ContactOptions | None = None,
-) -> mujoco.MjModel:
-    """Compile ellipse.xml for the given cylinder; see load_spec."""
-    return load_spec(mass, a, b, tau_max, contact).compile()
+def _field_actuators(spec: mujoco.MjSpec, plant: Plant) -> list:
+    """A magnet in a uniform field, from MuJoCo's own actuators: the field's force on each pole of
+    a dipole along the magnet axis (angle φ_m in the body), written as four site actuators whose
+    gear is a force in the world frame (refsite at the world origin): at the north pole +F (B_x, B_z),
+    at the south pole −F (B_x, B_z), with ctrl = (B_x, B_z, B_x, B_z) in units of full strength.
+    The forces cancel, and the couple is 2 r F sin(ψ − θ − φ_m) = τ_max sin(ψ − θ − φ_m)."""
+    force = plant.tau_max / (2.0 * FIELD_POLE)
+    axis = np.array([math.cos(plant.magnet_angle), 0.0, -math.sin(plant.magnet_angle)])
+    body = spec.body("cylinder")
+    for pole, sign in (("north", 1.0), ("south", -1.0)):
+        body.add_site(name=f"pole_{pole}", pos=sign * FIELD_POLE * axis, size=[0.001, 0, 0], group=4)
+    spec.worldbody.add_site(name="field", pos=[0, 0, 0], size=[0.001, 0, 0], group=4)
+    actuators = []
+    for name in FIELD_ACTUATORS:
+        component, pole = name.split("_")[1:]
+        gear = [0.0] * 6
+        gear[0 if component == "x" else 2] = force if pole == "north" else -force
+        actuators.append(
+            spec.add_actuator(
+                name=name,
+                trntype=mujoco.mjtTrn.mjTRN_SITE,
+                target=f"pole_{pole}",
+                refsite="field",
+                gear=gear,
+                ctrlrange=[-1.0, 1.0],
+            )
+        )
+    return actuators
+
+
+def load_model(plant: Plant | None = None, contact: ContactOptions | None = None) -> mujoco.MjModel:
+    """Compile ellipse.xml for the given plant; see load_spec."""
+    return load_spec(plant, contact).compile()
 
 
 def _apply_contact(spec: mujoco.MjSpec, opts: ContactOptions) -> None:
@@ -116,15 +170,6 @@ def _enum(enum_type, prefix: str, name: str):
         raise ValueError(f"unknown {prefix.strip('_')} {name!r}; valid: {valid}") from None
 
 
-def check_parameters(**values: float) -> None:
-    """Raise ValueError unless every value is finite and > 0, and a >= b when both are given."""
-    for name, value in values.items():
-        if not isinstance(value, int | float | np.floating) or not math.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be a finite number > 0 (SI units), got {value!r}")
-    if "a" in values and "b" in values and values["a"] < values["b"]:
-        raise ValueError(f"a (semi-major axis) must be >= b, got a={values['a']} < b={values['b']}")
-
-
 class Physics:
     """MjModel + MjData with one-line accessors by XML name (dm_control style)."""
 
@@ -137,13 +182,37 @@ class Physics:
         self._vx = model.joint("slide_x").dofadr[0]
         self._vz = model.joint("slide_z").dofadr[0]
         self._omega = model.joint("roll").dofadr[0]
-        self._act = model.actuator("torque").id
+        names = [model.actuator(i).name for i in range(model.nu)]
+        self.field = names == list(FIELD_ACTUATORS)  # a magnet in a field, else the torque motor
+        self._act = np.arange(model.nu) if self.field else np.array([model.actuator("torque").id])
 
     @property
     def tau_max(self) -> float:
-        """The torque limit, read from the actuator's ctrlrange (it lives only there)."""
-        lo, hi = self.model.actuator_ctrlrange[self._act]
+        """The torque limit, read from the actuator's ctrlrange (it lives only there); for a field,
+        the magnet's torque in the full field, read from the poles' gear."""
+        if self.field:
+            north = self.model.site("pole_north").pos
+            return float(2.0 * np.linalg.norm(north) * abs(self.model.actuator_gear[self._act[0], 0]))
+        lo, hi = self.model.actuator_ctrlrange[self._act[0]]
         return float(min(-lo, hi))
+
+    def set_command(self, command: tuple[float, ...]) -> None:
+        """The actuator's command: a torque [N m], or a field (B_x, B_z) in units of full strength."""
+        self.data.ctrl[self._act] = (*command, *command) if self.field else command
+
+    @property
+    def actuator_state(self) -> tuple[float, ...]:
+        """The actuator's state now: with lag its activation (MuJoCo's act, at the end of the step),
+        else its command; a torque, or the field (B_x, B_z)."""
+        values = self.data.act if self.model.na else self.data.ctrl[self._act]
+        return tuple(float(v) for v in values[: 2 if self.field else 1])
+
+    @property
+    def contact_force(self) -> tuple[float, float]:
+        """(N, F) [N]: the plane's normal and horizontal (+x) force on the cylinder, the constraint
+        forces on the two slide joints (the contact is the model's only constraint), as solved at
+        the start of the last physics step."""
+        return float(self.data.qfrc_constraint[self._vz]), float(self.data.qfrc_constraint[self._vx])
 
     @property
     def theta(self) -> float:
@@ -178,7 +247,7 @@ class Physics:
         d.qvel[[self._vx, self._vz, self._omega]] = vx, vz, omega
         mujoco.mj_forward(self.model, d)
 
-    def step(self, tau: float, duration: float) -> None:
-        """Hold the actuator at τ for `duration` seconds of physics steps."""
-        self.data.ctrl[self._act] = tau
+    def step(self, command: tuple[float, ...], duration: float) -> None:
+        """Hold the actuator's command for `duration` seconds of physics steps."""
+        self.set_command(command)
         mujoco.mj_step(self.model, self.data, nstep=max(1, round(duration / self.model.opt.timestep)))

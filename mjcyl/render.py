@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from analytic import EllipticCylinder
+from analytic import EllipticCylinder, Plant
 from mjcyl import gl
 from mjcyl.files import output_file
 from mjcyl.model import Physics, load_model
@@ -51,7 +51,7 @@ class Renderer:
         gl.check()
         self.cylinder, self.tau_max, self.theta_ref = cylinder, tau_max, float(theta_ref)
         self.width, self.height = width, height
-        model = load_model(cylinder.mass, cylinder.a, cylinder.b, tau_max)
+        model = load_model(Plant(cylinder.mass, cylinder.a, cylinder.b, tau_max))  # its geometry is what shows
         model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
         model.vis.global_.offheight = max(height, model.vis.global_.offheight)
         self.physics = Physics(model)

@@ -1,10 +1,12 @@
 """N analytic cylinders stepped together in one numpy call: an SB3 VecEnv for fast training.
 
-The same model and rewards as `EllipticCylinderEnv(backend="analytic")` — `EllipticCylinder.advance`
-and `mjcyl.rewards` take arrays — so one step of n envs costs about what one env costs, instead of n
-Python round trips. Discrete actions only (DQN's). Optionally, an episode starts anywhere in a
-region of (θ, ω) instead of at the task's start ("exploring starts"): the agent then sees the whole
-state space from the first step, not only what its own ε-greedy play reaches.
+The same model and rewards as `EllipticCylinderEnv(backend="analytic")` — `Plant.advance` and
+`mjcyl.rewards` take arrays — so one step of n envs costs about what one env costs, instead of n
+Python round trips. Discrete actions only (DQN's). Unlike the env it does not check the contact
+(slip, lift-off), which the default plant never reaches at the speeds training visits.
+Optionally, an episode starts anywhere in a region of (θ, ω) instead of at the task's start
+("exploring starts"): the agent then sees the whole state space from the first step, not only what
+its own ε-greedy play reaches.
 """
 
 from __future__ import annotations
@@ -17,9 +19,9 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from analytic import EllipticCylinder
+from analytic import EllipticCylinder, Plant
 from mjcyl import rewards
-from mjcyl.model import check_parameters
+from mjcyl.env import make_plant
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -45,8 +47,9 @@ class Starts:
 
 
 class AnalyticVecEnv(VecEnv):
-    """`n_envs` copies of the analytic env (task, cylinder, reward as in EllipticCylinderEnv), with
-    observations [θ, ω, θ_ref] (float32), actions 0/1/2 → −τ_max/0/+τ_max, truncation after
+    """`n_envs` copies of the analytic env (task, plant, reward as in EllipticCylinderEnv), with
+    observations [θ, ω, θ_ref] (float32), actions 0/1/2 → −τ_max/0/+τ_max (with a field: 90° behind
+    the magnet, off, 90° ahead), truncation after
     `episode_steps` (reported as SB3's `TimeLimit.truncated`, so the value bootstraps), starts from
     `starts` (None: the task's start at rest), and rewards clipped below at `reward_floor`, then
     multiplied by `reward_scale`."""
@@ -55,24 +58,22 @@ class AnalyticVecEnv(VecEnv):
         self,
         n_envs: int,
         task: str = "h2v",
-        mass: float = 0.020,
-        a: float = 0.034,
-        b: float = 0.026,
-        tau_max: float = 1e-3,
+        plant: Plant | None = None,
         reward: str = "normalized",
         episode_steps: int = EPISODE_STEPS,
         starts: Starts | None = None,
         reward_scale: float = 1.0,
         reward_floor: float = -np.inf,
+        **parameters,
     ) -> None:
         spec = get_task(task)
-        check_parameters(mass=mass, a=a, b=b, tau_max=tau_max)
+        self.plant = make_plant(plant, **parameters)
         if reward not in rewards.REWARDS:
             raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
         if not (isinstance(n_envs, int) and n_envs > 0):
             raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
         self.task, self.theta0, self.theta_ref = task, spec.theta0, spec.theta_ref
-        self.cylinder, self.tau_max = EllipticCylinder(mass, a, b), float(tau_max)
+        self.cylinder, self.tau_max = self.plant.cylinder, self.plant.tau_max
         self.reward_fn, self.reward_scale, self.reward_floor = (
             rewards.REWARDS[reward],
             float(reward_scale),
@@ -85,6 +86,7 @@ class AnalyticVecEnv(VecEnv):
         super().__init__(n_envs, observation_space, gym.spaces.Discrete(3))
         self.theta = np.full(n_envs, self.theta0)
         self.omega = np.zeros(n_envs)
+        self.actuator = tuple(np.zeros(n_envs) for _ in range(self.plant.actuator_size))
         self.steps = np.zeros(n_envs, dtype=np.int64)
         self._rng = np.random.default_rng()
         self._actions = np.ones(n_envs, dtype=np.int64)
@@ -104,9 +106,16 @@ class AnalyticVecEnv(VecEnv):
         self._actions = actions.astype(np.int64)
 
     def step_wait(self):
-        tau = (self._actions - 1) * self.tau_max
-        self.theta, self.omega, _ = self.cylinder.advance(
-            self.theta, self.omega, 0.0, tau, CONTROL_DT, ANALYTIC_SUBSTEPS
+        level = self._actions - 1
+        tau = level * self.tau_max
+        p = self.plant
+        if p.actuation == "torque":
+            command = (tau,)
+        else:  # the field 90° ahead of or behind the magnet as it is now, or off
+            b_x, b_z = p.field_toward(self.theta + p.magnet_angle + level * (np.pi / 2))
+            command = (np.where(level == 0, 0.0, b_x), np.where(level == 0, 0.0, b_z))
+        self.theta, self.omega, _, self.actuator = p.advance(
+            self.theta, self.omega, 0.0, command, self.actuator, CONTROL_DT, ANALYTIC_SUBSTEPS
         )
         self.steps += 1
         reward, _ = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
@@ -149,6 +158,8 @@ class AnalyticVecEnv(VecEnv):
     def _start(self, index: np.ndarray) -> None:
         self.steps[index] = 0
         self.theta[index], self.omega[index] = self.theta0, 0.0
+        for q in self.actuator:
+            q[index] = 0.0
         s = self.starts
         if s is None:
             return

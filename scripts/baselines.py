@@ -35,10 +35,10 @@ def main() -> None:
         for backend in ("analytic", "mujoco"):
             env = EllipticCylinderEnv(task=task, backend=backend, **params)
             start = time.perf_counter()
-            solution = dp.cached_solve(env.cylinder, env.tau_max, env.theta0, env.theta_ref)
+            solution = dp.cached_solve(env.plant, env.theta0, env.theta_ref)
             solve_times.setdefault(task, (solution.seconds, time.perf_counter() - start))
             results = {"DP": rollout(env, dp.DPController(solution)).metrics()}
-            su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
+            su = SwingUpLQR(env.plant, env.theta_ref)
             results["SU (3 levels)"] = rollout(env, Quantized(su, env.tau_max)).metrics()
             cont = EllipticCylinderEnv(task=task, backend=backend, action_type="continuous", **params)
             results["SU (continuous)"] = rollout(cont, su).metrics()

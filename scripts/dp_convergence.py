@@ -29,8 +29,8 @@ def main() -> None:
         env = EllipticCylinderEnv(task=task, backend=args.backend)
         ises = []
         for shape in (base, doubled):
-            grid = dp.default_grid(env.cylinder, env.tau_max, env.theta0, env.theta_ref, shape)
-            solution = dp.solve(env.cylinder, env.tau_max, env.theta_ref, grid, progress=False)
+            grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, shape)
+            solution = dp.solve(env.plant, env.theta_ref, grid, progress=False)
             metrics = rollout(env, dp.DPController(solution)).metrics()
             ises.append(metrics["ise"])
             change = f"{100 * abs(ises[1] - ises[0]) / ises[0]:.2f} %" if len(ises) == 2 else ""

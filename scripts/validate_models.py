@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from analytic import EllipticCylinder
+from analytic import EllipticCylinder, Plant
 from mjcyl.backends import MujocoBackend
 from mjcyl.model import ContactOptions
 
@@ -71,7 +71,7 @@ def run(backend: MujocoBackend, theta0: float, torques) -> tuple[np.ndarray, flo
     backend.reset(theta0, 0.0)
     cyl, out, slip, dz = backend.cylinder, [], 0.0, 0.0
     for tau in torques:
-        backend.step(tau)
+        backend.step((tau,))
         out.append(backend.theta)
         slip = max(slip, abs(backend.diagnostics()["slip"]))
         dz = max(dz, abs(backend.z - cyl.center_height(backend.theta)))
@@ -118,7 +118,7 @@ class Row:
 
 def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quick: bool) -> Row:
     cyl = EllipticCylinder(m, a, b)
-    be = MujocoBackend(cyl, 1e-3, DT, opts)
+    be = MujocoBackend(Plant(m, a, b), DT, opts)
     row = Row(m, a, b, label)
     n1 = 100
     slip = dz = 0.0
@@ -147,7 +147,7 @@ def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quic
 
     def mj_period(amplitude, center, seconds):
         return free_period(
-            lambda: be.step(0.0), lambda th: be.reset(th, 0.0), lambda: be.theta, amplitude, center, seconds
+            lambda: be.step((0.0,)), lambda th: be.reset(th, 0.0), lambda: be.theta, amplitude, center, seconds
         )
 
     row.f0 = abs(2 * math.pi / mj_period(0.005, 0.0, 3.0) / closed - 1)
@@ -168,12 +168,12 @@ def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quic
     for amp in (0.2, 0.6, 1.0, 1.2) if not quick else (0.6, 1.2):
         row.period = max(row.period, abs(mj_period(amp, 0.0, 3.0) / an_period(amp) - 1))
     # static holding torque: from rest, θ̈ is affine in τ; find the τ that makes it zero
-    strong = MujocoBackend(cyl, 1e-2, DT, opts)
+    strong = MujocoBackend(Plant(m, a, b, tau_max=1e-2), DT, opts)
     for theta in (0.3, 0.8, 1.3):
         acc = []
         for tau in (0.0, 2e-3):
             strong.reset(theta, 0.0)
-            strong.step(tau)
+            strong.step((tau,))
             acc.append(2 * (strong.theta - theta) / DT**2)
         hold = -acc[0] * 2e-3 / (acc[1] - acc[0])
         row.hold = max(row.hold, abs(hold / cyl.potential_torque(theta) - 1))
@@ -182,7 +182,7 @@ def measure(m: float, a: float, b: float, label: str, opts: ContactOptions, quic
     e0, swing, worst = cyl.energy(0.8, 0.0), cyl.energy(0.8, 0.0) - cyl.potential_energy(0.0), 0.0
     t0 = time.perf_counter()
     for _ in range(2000):
-        be.step(0.0)
+        be.step((0.0,))
         worst = max(worst, abs(cyl.energy(be.theta, be.omega) - e0))
     row.steps_per_s = 2000 / (time.perf_counter() - t0)
     row.drift = worst / swing

@@ -15,15 +15,15 @@ def h2v():
     env = EllipticCylinderEnv(task="h2v", backend="analytic")
     solutions = {}
     for shape in (SMALL, (401, 201)):
-        grid = dp.default_grid(env.cylinder, env.tau_max, env.theta0, env.theta_ref, shape)
-        solutions[shape] = dp.solve(env.cylinder, env.tau_max, env.theta_ref, grid, progress=False)
+        grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, shape)
+        solutions[shape] = dp.solve(env.plant, env.theta_ref, grid, progress=False)
     return env, solutions
 
 
 def test_transition_rows_are_bilinear_weights_of_the_exact_map():
     env = EllipticCylinderEnv(task="h2v", backend="analytic")
     grid = dp.Grid(-1.0, 2.0, 31, 8.0, 21)
-    matrices = dp.transition_matrices(env.cylinder, env.tau_max, grid)
+    matrices = [per_act[0] for per_act in dp.transition_matrices(env.plant, grid)]  # no lag: one actuator node
     theta, omega = (x.ravel() for x in np.meshgrid(grid.theta, grid.omega, indexing="ij"))
     for level, p in zip(dp.ACTIONS, matrices, strict=True):
         np.testing.assert_allclose(p.sum(axis=1).A.ravel(), 1.0, rtol=1e-12)
@@ -46,9 +46,9 @@ def test_dp_refinement_changes_the_closed_loop_ise_little(h2v):
 @pytest.mark.parametrize("task", ["v2v", "h2v", "h2h", "v2h"])
 def test_dp_beats_su_on_the_same_three_actions(task, backend):
     env = EllipticCylinderEnv(task=task, backend=backend)
-    grid = dp.default_grid(env.cylinder, env.tau_max, env.theta0, env.theta_ref, SMALL)
-    optimum = rollout(env, dp.DPController(dp.solve(env.cylinder, env.tau_max, env.theta_ref, grid, progress=False)))
-    su = rollout(env, Quantized(SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref), env.tau_max))
+    grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)
+    optimum = rollout(env, dp.DPController(dp.solve(env.plant, env.theta_ref, grid, progress=False)))
+    su = rollout(env, Quantized(SwingUpLQR(env.plant, env.theta_ref), env.tau_max))
     m_dp, m_su = optimum.metrics(), su.metrics()
     assert m_dp["settling_time"] is not None
     assert m_dp["ise"] < 0.8 * m_su["ise"]
@@ -56,7 +56,7 @@ def test_dp_beats_su_on_the_same_three_actions(task, backend):
 
 def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
     env = EllipticCylinderEnv(task="v2h", backend="analytic")
-    args = (env.cylinder, env.tau_max, env.theta0, env.theta_ref)
+    args = (env.plant, env.theta0, env.theta_ref)
     first = dp.cached_solve(*args, shape=(61, 31), progress=False, directory=tmp_path)
     files = list((tmp_path / "dp").glob("*.npz"))
     assert len(files) == 1
@@ -65,7 +65,5 @@ def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
         again = dp.cached_solve(*args, shape=(61, 31), progress=False, directory=tmp_path)
     np.testing.assert_array_equal(again.q, first.q)
     other = EllipticCylinderEnv(task="v2h", backend="analytic", mass=0.025)
-    dp.cached_solve(
-        other.cylinder, other.tau_max, other.theta0, other.theta_ref, shape=(61, 31), progress=False, directory=tmp_path
-    )
+    dp.cached_solve(other.plant, other.theta0, other.theta_ref, shape=(61, 31), progress=False, directory=tmp_path)
     assert len(list((tmp_path / "dp").glob("*.npz"))) == 2

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from analytic import EllipticCylinder
+from analytic import EllipticCylinder, Plant
 from mjcyl.control.lqr import linearize, lqr
 
 DT = 0.01
@@ -33,7 +33,7 @@ def closed_form_zoh(m, a, b, g, theta_ref):
 def test_gain_and_cost_to_go_match_scipy(theta_ref, params):
     m, a, b = params
     cyl = EllipticCylinder(m, a, b)
-    A, B, tau_eq = linearize(cyl, theta_ref, DT)
+    A, B, tau_eq = linearize(Plant(m, a, b), theta_ref, DT)
     A_ref, B_ref = closed_form_zoh(m, a, b, cyl.g, theta_ref)
     np.testing.assert_allclose(A, A_ref, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(B, B_ref, rtol=1e-6)

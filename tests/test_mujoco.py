@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import reference as ref
 
-from analytic import EllipticCylinder
+from analytic import Plant
 from mjcyl.backends import AnalyticBackend, MujocoBackend
 
 M, A, B = 0.020, 0.034, 0.026
@@ -15,14 +15,14 @@ DT = 0.01
 
 @pytest.fixture(scope="module")
 def backend():
-    return MujocoBackend(EllipticCylinder(M, A, B), 1e-3, DT)
+    return MujocoBackend(Plant(M, A, B), DT)
 
 
 def rollout(backend, theta0, torques):
     backend.reset(theta0, 0.0)
     out = []
     for tau in torques:
-        backend.step(tau)
+        backend.step((tau,))
         out.append((backend.theta, backend.omega, backend.x, backend.z))
     return np.array(out)
 
@@ -71,19 +71,19 @@ def test_small_oscillation_frequency(backend, center):
 
 
 def test_period_vs_amplitude_matches_analytic(backend):
-    analytic = AnalyticBackend(EllipticCylinder(M, A, B), 1e-3, DT)
+    analytic = AnalyticBackend(Plant(M, A, B), DT)
     for amplitude in (0.3, 0.8, 1.2):
         assert free_period(backend, 0.0, amplitude) == pytest.approx(free_period(analytic, 0.0, amplitude), rel=5e-3)
 
 
 def test_static_holding_torque():
     """From rest θ̈ is affine in τ; the τ that zeroes it must be τ_p(θ) of the paper's formula."""
-    strong = MujocoBackend(EllipticCylinder(M, A, B), 1e-2, DT)  # τ_p peaks above 1e-3 N m
+    strong = MujocoBackend(Plant(M, A, B, tau_max=1e-2), DT)  # τ_p peaks above 1e-3 N m
     for theta in (0.3, 0.8, 1.3):
         acc = []
         for tau in (0.0, 2e-3):
             strong.reset(theta, 0.0)
-            strong.step(tau)
+            strong.step((tau,))
             acc.append(strong.theta - theta)
         hold = -acc[0] * 2e-3 / (acc[1] - acc[0])
         alpha, beta = A * math.sin(theta), B * math.cos(theta)
@@ -103,7 +103,7 @@ def test_energy_drift_over_20s(backend):
     swing = e0 - M * ref.G * B  # energy above the resting minimum
     worst = 0.0
     for _ in range(2000):
-        backend.step(0.0)
+        backend.step((0.0,))
         worst = max(worst, abs(energy(backend.theta, backend.omega) - e0))
     assert worst / swing < 1e-2
 
@@ -111,7 +111,7 @@ def test_energy_drift_over_20s(backend):
 def test_model_parameters_set_at_load_time():
     from mjcyl.model import load_model
 
-    model = load_model(mass=0.025, a=0.030, b=0.026, tau_max=2e-3)
+    model = load_model(Plant(mass=0.025, a=0.030, b=0.026, tau_max=2e-3))
     body = model.body("cylinder")
     assert body.mass[0] == pytest.approx(0.025)
     assert body.inertia[1] == pytest.approx(0.025 * (0.030**2 + 0.026**2) / 4)

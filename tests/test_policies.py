@@ -19,9 +19,7 @@ def dp_ise(tmp_path_factory):
     def ise(task: str, backend: str) -> float:
         if (task, backend) not in cache:
             env = EllipticCylinderEnv(task=task, backend=backend)
-            solution = cached_solve(
-                env.cylinder, env.tau_max, env.theta0, env.theta_ref, progress=False, directory=directory
-            )
+            solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=False, directory=directory)
             from mjcyl.control.dp import DPController
 
             cache[task, backend] = rollout(env, DPController(solution)).metrics()["ise"]

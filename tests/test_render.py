@@ -83,7 +83,7 @@ def test_render_without_a_render_mode_warns_and_returns_none():
 
 def test_video_decodes_with_the_expected_frames(tmp_path):
     env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", episode_steps=150)
-    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    traj = rollout(env, SwingUpLQR(env.plant, env.theta_ref))
     info = render_video(
         traj, env.cylinder, env.tau_max, tmp_path / "v.mp4", fps=20, seconds=1.25, width=W, height=H, progress=False
     )
@@ -98,7 +98,7 @@ def test_video_decodes_with_the_expected_frames(tmp_path):
 
 def test_slow_motion_replays_the_manoeuvre_marked_as_such(tmp_path):
     env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", episode_steps=150)
-    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    traj = rollout(env, SwingUpLQR(env.plant, env.theta_ref))
     fps, seconds, slow = 20, 1.0, 0.5
     w, h = 320, 240  # the label needs room
     info = render_video(
@@ -263,7 +263,7 @@ def test_render_cli_writes_an_mp4(tmp_path):
 
 def test_plots_are_written(tmp_path):
     env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", episode_steps=200)
-    traj = rollout(env, SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref))
+    traj = rollout(env, SwingUpLQR(env.plant, env.theta_ref))
     heat = plots.reward_heatmaps(tmp_path / "rewards.png")
     grid = plots.theta_grid([("a", traj), ("b", traj), ("c", traj)], tmp_path / "grid.png", columns=2)
     for path in (heat, grid):

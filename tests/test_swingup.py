@@ -19,7 +19,7 @@ PAPER_ISE = {"h2v": 3.09, "h2h": 12.87}
 @pytest.mark.parametrize("task", sorted(PAPER_SETTLING))
 def test_su_settles_at_least_as_well_as_the_paper(task, backend, action_type):
     env = EllipticCylinderEnv(task=task, backend=backend, action_type=action_type)
-    su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
+    su = SwingUpLQR(env.plant, env.theta_ref)
     controller = su if action_type == "continuous" else Quantized(su, env.tau_max)
     traj = rollout(env, controller)
     m = traj.metrics()
@@ -32,7 +32,7 @@ def test_su_settles_at_least_as_well_as_the_paper(task, backend, action_type):
 
 def test_lqr_takes_over_only_inside_its_region():
     env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
-    su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
+    su = SwingUpLQR(env.plant, env.theta_ref)
     assert su.blend(env.theta_ref, 0.0) == 1.0
     assert su.blend(env.theta0, 0.0) == 0.0
     assert su(env.theta_ref, 0.0) == pytest.approx(0.0, abs=1e-15)  # at rest on target: nothing to do
@@ -50,4 +50,4 @@ def test_waypoints_are_the_uprights_ahead():
 def test_unreachable_target_is_a_clear_error():
     env = EllipticCylinderEnv(task="h2v", backend="analytic", theta_ref=0.6)  # tau_p(0.6) > tau_max
     with pytest.raises(ValueError, match="holding torque"):
-        SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
+        SwingUpLQR(env.plant, env.theta_ref)

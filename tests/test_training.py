@@ -15,6 +15,7 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
+from analytic import Plant
 from mjcyl.control.dqn import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
@@ -99,7 +100,8 @@ def test_evaluation_keeps_the_best_policy_by_the_metrics(tmp_path):
     )
     assert replay.metrics()["ise"] == pytest.approx(best["ise"], rel=1e-9)  # best.zip is that policy
     meta = load_policy(tmp_path / "best.zip", "v2h", np.pi).meta
-    assert meta["task"] == "v2h" and meta["backend"] == "analytic" and meta["config"] == "fast" and meta["mass"] == 0.02
+    assert meta["task"] == "v2h" and meta["backend"] == "analytic" and meta["config"] == "fast"
+    assert meta["plant"] == Plant().to_dict()
 
 
 def test_the_stopping_rule():

@@ -20,15 +20,16 @@ def make_controller(
     policy file is read as plain data unless `trust_policy` (then unpickled: mjcyl.control.dqn)."""
     env = env.unwrapped
     if name == "su":
-        su = SwingUpLQR(env.cylinder, env.tau_max, env.theta_ref)
-        return su if env.action_type == "continuous" else Quantized(su, env.tau_max)
+        continuous = env.action_type == "continuous"
+        su = SwingUpLQR(env.plant, env.theta_ref, field_angle=continuous)
+        return su if continuous else Quantized(su, env.tau_max)
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {list(CONTROLLERS)}")
     if env.action_type != "discrete":
         raise ValueError(f"controller {name!r} plays the three discrete actions; use action_type 'discrete'")
     if name == "dp":
-        solution = cached_solve(env.cylinder, env.tau_max, env.theta0, env.theta_ref, progress=progress)
-        return DPController(solution)
+        solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=progress)
+        return DPController(solution, env.plant)
     path = policy if policy is not None else shipped_policy(env.task)
     return load_policy(path, env.task, env.theta_ref, trust=trust_policy)
 

@@ -1,7 +1,7 @@
 """DP: the best controller possible for the env's three actions, by value iteration on a grid.
 
 The state (θ, ω) lives on a regular grid; each action a ∈ {−τ_max, 0, +τ_max} moves every node by
-the exact 10 ms zero-order-hold map of the analytic model (`EllipticCylinder.advance`, the same
+the exact 10 ms zero-order-hold map of the analytic model (`Plant.advance`, the same
 integrator the analytic backend steps), and the landing point is spread over its four neighbours
 by bilinear weights — one sparse matrix P_a per action, built once. Value iteration with the
 paper's ISE as the cost,
@@ -15,10 +15,19 @@ grid clamps at its edge, in the well beyond the next upright, pays e² Δt forev
 the table Q_a = e² Δt + P_a V_{N−1}; the controller plays argmin_a of Q bilinearly interpolated at
 the measured state, so it runs on either backend. V_N(θ0, 0) is the grid's estimate of the least
 ISE from the start state.
+
+Every plant the env takes is solved from its own analytic model (`Plant.advance`): losses and field
+actuation only change the map. Actuator lag adds a state, the actuator's torque q at the start of a
+step, which the controller knows from its own commands (q ← u + (q − u) e^(−Δt/T), exact for the
+plant); the DP grids it on `n_act` nodes over [−τ_max, τ_max] and interpolates linearly in q (its
+next value depends on q and the action alone, so each (action, q node) is one bilinear P in (θ, ω)
+applied to a mix of two q slices of V). With a field and lag the actuator state is a vector: not
+solved (a ValueError says so).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -29,13 +38,14 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
-from analytic import EllipticCylinder
+from analytic import EllipticCylinder, Plant
 from mjcyl.files import cache_dir, write_atomic
-from mjcyl.timing import EPISODE_STEPS
+from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
 GRID = (801, 401)  # default nodes in θ and ω: scripts/dp_convergence.py shows doubling changes ISE < 1 %
-CACHE_VERSION = 2  # bump when anything changes what a cached table contains
+LAG_NODES = 9  # nodes of the actuator's torque with lag (docs/controllers.md: the ISE against them)
+CACHE_VERSION = 3  # bump when anything changes what a cached table contains
 ACTIONS = (-1.0, 0.0, 1.0)  # torque per action, in τ_max: the env's actions 0, 1, 2
 
 
@@ -48,6 +58,12 @@ class Grid:
     n_theta: int
     omega_max: float
     n_omega: int
+    act_max: float = 0.0  # N m: with lag, the actuator's torque spans [-act_max, act_max] ...
+    n_act: int = 1  # ... on n_act nodes (1: no lag axis)
+
+    @property
+    def act(self) -> np.ndarray:
+        return np.linspace(-self.act_max, self.act_max, self.n_act) if self.n_act > 1 else np.zeros(1)
 
     @property
     def theta(self) -> np.ndarray:
@@ -58,16 +74,21 @@ class Grid:
         return np.linspace(-self.omega_max, self.omega_max, self.n_omega)
 
 
-def default_grid(
-    cylinder: EllipticCylinder, tau_max: float, theta0: float, theta_ref: float, shape: tuple[int, int] = GRID
-) -> Grid:
+def default_grid(plant: Plant, theta0: float, theta_ref: float, shape: tuple[int, ...] = GRID) -> Grid:
     """The region an optimal episode can use, no more (resolution is what the DP's accuracy costs):
     θ from a quarter turn plus 0.3 rad below to the same beyond the span θ0…θ_ref — past the next
     upright on each side, where the grid's clamped edge only ever traps losing states; |ω| up to the
-    speed at rest height with the energy of an upright plus π/2 rad of full torque."""
+    speed at rest height with the energy of an upright plus π/2 rad of full torque; with lag, the
+    actuator's torque on shape[2] (default LAG_NODES) nodes over ±τ_max."""
     margin = 0.5 * math.pi + 0.3
     lo, hi = min(theta0, theta_ref) - margin, max(theta0, theta_ref) + margin
-    return Grid(lo, hi, shape[0], speed_scale(cylinder, tau_max), shape[1])
+    grid = Grid(lo, hi, shape[0], speed_scale(plant.cylinder, plant.tau_max), shape[1])
+    if plant.actuator_lag == 0.0:
+        return grid
+    if plant.actuation != "torque":
+        raise ValueError("the DP solves actuator lag with a torque source only (a lagged field is a vector state)")
+    n_act = shape[2] if len(shape) > 2 else LAG_NODES
+    return dataclasses.replace(grid, act_max=plant.tau_max, n_act=n_act)
 
 
 def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
@@ -79,8 +100,9 @@ def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
 
 @dataclass
 class DPSolution:
-    """The Q table (3, n_theta, n_omega) [rad² s] on `grid`, and how the solve went: the sweeps
-    (the horizon), how many nodes changed their greedy action over the last 64 sweeps, the wall time."""
+    """The Q table (3, n_theta, n_omega[, n_act]) [rad² s] on `grid`, and how the solve went: the
+    sweeps (the horizon), how many nodes changed their greedy action over the last 64 sweeps, the
+    wall time."""
 
     q: np.ndarray
     grid: Grid
@@ -89,53 +111,105 @@ class DPSolution:
     changed: int
     seconds: float
 
-    def value(self, theta: float, omega: float) -> float:
-        """V(θ, ω) = min_a Q_a: the grid's estimate of the least ISE from (θ, ω)."""
-        return float(np.min(_interpolate(self.q, self.grid, theta, omega)))
+    def value(self, theta: float, omega: float, act: float = 0.0) -> float:
+        """V(θ, ω[, q]) = min_a Q_a: the grid's estimate of the least ISE from there."""
+        return float(np.min(_interpolate(self.q, self.grid, theta, omega, act)))
+
+
+def commands(plant: Plant, theta: np.ndarray, level: float) -> tuple[np.ndarray, ...]:
+    """The actuator's command for an action (its torque level in τ_max) at angles θ: the env's."""
+    if plant.actuation == "torque":
+        return (np.full_like(theta, level * plant.tau_max),)
+    if level == 0.0:
+        return (np.zeros_like(theta), np.zeros_like(theta))
+    return plant.field_toward(theta + plant.magnet_angle + level * (math.pi / 2))
 
 
 def transition_matrices(
-    cylinder: EllipticCylinder, tau_max: float, grid: Grid, dt: float = 0.01, substeps: int = 10
-) -> list[scipy.sparse.csr_matrix]:
-    """P_a for each action: row i holds the bilinear weights of where node i lands after dt."""
+    plant: Plant, grid: Grid, dt: float = CONTROL_DT, substeps: int = ANALYTIC_SUBSTEPS
+) -> list[list[scipy.sparse.csr_matrix]]:
+    """P[a][j] for each action a and actuator node j: row i holds the bilinear weights of where the
+    (θ, ω) node i lands after dt with the actuator starting at grid.act[j]."""
     theta, omega = np.meshgrid(grid.theta, grid.omega, indexing="ij")
     theta, omega = theta.ravel(), omega.ravel()
     rows = np.repeat(np.arange(theta.size), 4)
     matrices = []
     for level in ACTIONS:
-        t1, w1, _ = cylinder.advance(theta, omega, 0.0, level * tau_max, dt, substeps)
-        index, weight = _bilinear(grid, t1, w1)
-        matrices.append(
-            scipy.sparse.csr_matrix((weight.ravel(), (rows, index.ravel())), shape=(theta.size, theta.size))
-        )
+        command = commands(plant, theta, level)
+        per_act = []
+        for q in grid.act:
+            state = (np.full_like(theta, q),) if grid.n_act > 1 else None
+            t1, w1, _, _ = plant.advance(theta, omega, 0.0, command, state, dt, substeps)
+            index, weight = _bilinear(grid, t1, w1)
+            per_act.append(
+                scipy.sparse.csr_matrix((weight.ravel(), (rows, index.ravel())), shape=(theta.size, theta.size))
+            )
+        matrices.append(per_act)
     return matrices
 
 
+def actuator_weights(plant: Plant, grid: Grid, dt: float = CONTROL_DT) -> list[list[tuple[int, int, float]]]:
+    """For each action and actuator node j, where the actuator's torque is at the next step, as the
+    two nodes around it and the weight of the first: (j0, j1, w0)."""
+    if grid.n_act == 1:
+        return [[(0, 0, 1.0)] for _ in ACTIONS]
+    decay = math.exp(-dt / plant.actuator_lag)
+    out = []
+    for level in ACTIONS:
+        u = level * plant.tau_max
+        row = []
+        for q in grid.act:
+            f = (u + (q - u) * decay + grid.act_max) / (2 * grid.act_max) * (grid.n_act - 1)
+            j0 = min(math.floor(f), grid.n_act - 2)
+            row.append((j0, j0 + 1, 1.0 - (f - j0)))
+        out.append(row)
+    return out
+
+
 def solve(
-    cylinder: EllipticCylinder,
-    tau_max: float,
+    plant: Plant,
     theta_ref: float,
     grid: Grid,
-    dt: float = 0.01,
-    substeps: int = 10,
+    dt: float = CONTROL_DT,
+    substeps: int = ANALYTIC_SUBSTEPS,
     horizon: int = HORIZON,
     progress: bool = True,
 ) -> DPSolution:
     """`horizon` sweeps of value iteration from the terminal cost (see the module docstring)."""
-    start = time.perf_counter()
-    # One stacked float32 matrix: a sweep is a single sparse product (memory-bound, so half the bytes).
-    stacked = scipy.sparse.vstack(transition_matrices(cylinder, tau_max, grid, dt, substeps), format="csr")
-    stacked = stacked.astype(np.float32)
-    theta = np.repeat(grid.theta, grid.n_omega)
-    cost = ((theta - theta_ref) ** 2 * dt).astype(np.float32)
-    value = cost.copy()
-    policy = np.zeros(cost.size, dtype=np.int8)
-    changed = cost.size
     from tqdm.auto import tqdm
 
-    with tqdm(total=horizon, desc=f"DP {grid.n_theta}x{grid.n_omega}", unit="sweep", disable=not progress) as bar:
+    start = time.perf_counter()
+    matrices = transition_matrices(plant, grid, dt, substeps)
+    mixes = actuator_weights(plant, grid, dt)
+    n_act = grid.n_act
+    theta = np.repeat(grid.theta, grid.n_omega)
+    cost = ((theta - theta_ref) ** 2 * dt).astype(np.float32)
+    if n_act == 1:
+        # One stacked float32 matrix: a sweep is a single sparse product (memory-bound, so half the bytes).
+        stacked = scipy.sparse.vstack([m[0] for m in matrices], format="csr").astype(np.float32)
+        ahead_of = lambda v: (stacked @ v[:, 0]).reshape(len(ACTIONS), -1, 1)  # noqa: E731
+    else:
+        flat = [[m.astype(np.float32) for m in per_act] for per_act in matrices]
+
+        def ahead_of(v: np.ndarray) -> np.ndarray:
+            out = np.empty((len(ACTIONS), v.shape[0], n_act), dtype=np.float32)
+            for a, (per_act, mix) in enumerate(zip(flat, mixes, strict=True)):
+                for j, (p, (j0, j1, w0)) in enumerate(zip(per_act, mix, strict=True)):
+                    out[a, :, j] = p @ (w0 * v[:, j0] + (1.0 - w0) * v[:, j1])
+            return out
+
+    cost = np.repeat(cost[:, None], n_act, axis=1)
+    value = cost.copy()
+    policy = np.zeros(cost.shape, dtype=np.int8)
+    changed = cost.size
+    with tqdm(
+        total=horizon,
+        desc=f"DP {grid.n_theta}x{grid.n_omega}" + (f"x{n_act}" if n_act > 1 else ""),
+        unit="sweep",
+        disable=not progress,
+    ) as bar:
         for sweep in range(1, horizon + 1):
-            ahead = (stacked @ value).reshape(len(ACTIONS), -1)  # P_a V for each action
+            ahead = ahead_of(value)  # P_a V for each action
             value = np.minimum(np.minimum(ahead[0], ahead[1]), ahead[2])  # the stage cost is the same for all a
             value += cost
             if sweep % 64 == 0 or sweep == horizon:  # argmin is as dear as the product: check rarely
@@ -143,47 +217,53 @@ def solve(
                 changed, policy = int(np.count_nonzero(greedy != policy)), greedy
                 bar.set_postfix(changed=changed, refresh=False)
             bar.update()
-    q = (ahead + cost).reshape(len(ACTIONS), grid.n_theta, grid.n_omega)
+    shape = (len(ACTIONS), grid.n_theta, grid.n_omega) + ((n_act,) if n_act > 1 else ())
+    q = (ahead + cost).reshape(shape)
     return DPSolution(q, grid, float(theta_ref), horizon, changed, time.perf_counter() - start)
 
 
 class DPController:
-    """Plays argmin_a Q_a(θ, ω), Q bilinearly interpolated (the state is clamped into the grid)."""
+    """Plays argmin_a Q_a(θ, ω[, q]), Q interpolated (the state is clamped into the grid). With lag
+    it follows the actuator's torque q from its own commands, as the plant's model says."""
 
     action_type = "discrete"
 
-    def __init__(self, solution: DPSolution) -> None:
+    def __init__(self, solution: DPSolution, plant: Plant | None = None, dt: float = CONTROL_DT) -> None:
         self.solution = solution
+        lagged = solution.grid.n_act > 1
+        if lagged and plant is None:
+            raise ValueError("a DP solved with actuator lag needs the plant to follow the actuator")
+        self.decay = math.exp(-dt / plant.actuator_lag) if lagged else 0.0
+        self.tau_max = plant.tau_max if lagged else 0.0
+        self.reset()
 
     def reset(self) -> None:
-        pass
+        self.act = 0.0
 
     def __call__(self, theta: float, omega: float) -> int:
-        return int(np.argmin(_interpolate(self.solution.q, self.solution.grid, theta, omega)))
+        action = int(np.argmin(_interpolate(self.solution.q, self.solution.grid, theta, omega, self.act)))
+        u = ACTIONS[action] * self.tau_max
+        self.act = u + (self.act - u) * self.decay
+        return action
 
 
 # -- the cache: one npz per cylinder, torque limit, target, grid and solver version ---------------
 def cached_solve(
-    cylinder: EllipticCylinder,
-    tau_max: float,
+    plant: Plant,
     theta0: float,
     theta_ref: float,
-    shape: tuple[int, int] = GRID,
-    dt: float = 0.01,
-    substeps: int = 10,
+    shape: tuple[int, ...] = GRID,
+    dt: float = CONTROL_DT,
+    substeps: int = ANALYTIC_SUBSTEPS,
     horizon: int = HORIZON,
     progress: bool = True,
     directory: Path | None = None,
 ) -> DPSolution:
     """The solution from the cache if there, else solved and stored (atomically)."""
-    grid = default_grid(cylinder, tau_max, theta0, theta_ref, shape)
+    grid = default_grid(plant, theta0, theta_ref, shape)
     key = {
         "version": CACHE_VERSION,
-        "mass": cylinder.mass,
-        "a": cylinder.a,
-        "b": cylinder.b,
-        "g": cylinder.g,
-        "tau_max": tau_max,
+        "plant": plant.to_dict(),
         "theta_ref": theta_ref,
         "grid": asdict(grid),
         "dt": dt,
@@ -196,7 +276,7 @@ def cached_solve(
         with np.load(path, allow_pickle=False) as data:  # a cache may come from elsewhere: no pickles
             meta = json.loads(str(data["meta"]))
             return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"])
-    solution = solve(cylinder, tau_max, theta_ref, grid, dt, substeps, horizon, progress)
+    solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress)
     meta = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
     write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(meta)))
     return solution
@@ -217,7 +297,13 @@ def _bilinear(grid: Grid, theta: np.ndarray, omega: np.ndarray) -> tuple[np.ndar
     return index, weight
 
 
-def _interpolate(q: np.ndarray, grid: Grid, theta: float, omega: float) -> np.ndarray:
+def _interpolate(q: np.ndarray, grid: Grid, theta: float, omega: float, act: float = 0.0) -> np.ndarray:
     index, weight = _bilinear(grid, np.array([theta]), np.array([omega]))
-    flat = q.reshape(q.shape[0], -1)
-    return flat[:, index[0]] @ weight[0]
+    if grid.n_act == 1:
+        flat = q.reshape(q.shape[0], -1)
+        return flat[:, index[0]] @ weight[0]
+    f = (min(max(act, -grid.act_max), grid.act_max) + grid.act_max) / (2 * grid.act_max) * (grid.n_act - 1)
+    j0 = min(math.floor(f), grid.n_act - 2)
+    flat = q.reshape(q.shape[0], -1, grid.n_act)
+    mixed = flat[:, :, j0] * (1.0 - (f - j0)) + flat[:, :, j0 + 1] * (f - j0)
+    return mixed[:, index[0]] @ weight[0]

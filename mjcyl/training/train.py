@@ -7,7 +7,6 @@ config.json (the exact config, task, backend, seed and library versions) and che
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import platform
@@ -21,9 +20,9 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
 
-from analytic import EllipticCylinder
+from analytic import Plant
 from mjcyl.control.dp import speed_scale
-from mjcyl.env import BACKENDS, EllipticCylinderEnv
+from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default
 from mjcyl.tasks import get_task
 from mjcyl.training.callbacks import (
@@ -39,14 +38,12 @@ from mjcyl.training.config import FAST, TrainConfig
 from mjcyl.training.features import TaskScaling
 from mjcyl.vec_env import AnalyticVecEnv, Starts
 
-CYLINDER_ARGS = ("mass", "a", "b", "tau_max")
-
 
 def default_run_dir(task: str, backend: str, config: TrainConfig, seed: int) -> Path:
     return Path("runs") / f"{task}-{backend}-{config.name}-s{seed}"
 
 
-def starts(config: TrainConfig, task: str, cylinder: EllipticCylinder, tau_max: float) -> Starts | None:
+def starts(config: TrainConfig, task: str, plant: Plant) -> Starts | None:
     """The exploring-start region: θ over the task's span widened by explore_margin on each side, and
     energies up to an upright's plus π/2 rad of full torque (what the DP grid covers, too)."""
     if config.explore_fraction <= 0:
@@ -54,7 +51,7 @@ def starts(config: TrainConfig, task: str, cylinder: EllipticCylinder, tau_max: 
     spec = get_task(task)
     lo = min(spec.theta0, spec.theta_ref) - config.explore_margin
     hi = max(spec.theta0, spec.theta_ref) + config.explore_margin
-    energy_max = cylinder.potential_energy(math.pi / 2) + tau_max * math.pi / 2
+    energy_max = plant.cylinder.potential_energy(math.pi / 2) + plant.tau_max * math.pi / 2
     return Starts(lo, hi, energy_max, p_task=1.0 - config.explore_fraction)
 
 
@@ -79,27 +76,26 @@ class TrainingStarts(gym.Wrapper):
         return obs, self.reward_scale * max(reward, self.reward_floor), terminated, truncated, info
 
 
-def make_vec_env(config: TrainConfig, task: str, backend: str, env_kwargs: dict) -> VecEnv:
+def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> VecEnv:
     """The training envs: N analytic envs in one numpy call, else (MuJoCo, or a single env, where the
     scalar analytic env is about 20x faster than numpy on arrays of one) N envs in a DummyVecEnv."""
-    cylinder = EllipticCylinder(env_kwargs["mass"], env_kwargs["a"], env_kwargs["b"])
-    region = starts(config, task, cylinder, env_kwargs["tau_max"])
+    region = starts(config, task, plant)
     if backend == "analytic" and config.n_envs > 1:
         venv = AnalyticVecEnv(
             config.n_envs,
             task,
+            plant,
             reward=config.reward,
             episode_steps=config.episode_steps,
             starts=region,
             reward_scale=config.reward_scale,
             reward_floor=config.reward_floor,
-            **env_kwargs,
         )
     else:
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
-                task=task, backend=backend, reward=config.reward, episode_steps=config.episode_steps, **env_kwargs
+                task=task, backend=backend, plant=plant, reward=config.reward, episode_steps=config.episode_steps
             )
             return TrainingStarts(env, region, config.reward_floor, config.reward_scale)
 
@@ -107,12 +103,11 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, env_kwargs: dict)
     return VecMonitor(venv)
 
 
-def make_model(config: TrainConfig, venv: VecEnv, task: str, env_kwargs: dict, seed: int, tb: Path | None) -> DQN:
+def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None) -> DQN:
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
     if config.inputs != "raw":
         spec = get_task(task)
-        cylinder = EllipticCylinder(env_kwargs["mass"], env_kwargs["a"], env_kwargs["b"])
-        tau_max = env_kwargs["tau_max"]
+        cylinder, tau_max = plant.cylinder, plant.tau_max
         policy_kwargs["features_extractor_class"] = TaskScaling
         policy_kwargs["features_extractor_kwargs"] = {
             "theta_ref": spec.theta_ref,
@@ -152,10 +147,12 @@ def train(
     resume: bool = False,
     progress: bool = True,
     trust_checkpoint: bool = False,
-    **cylinder: float,
+    plant: Plant | None = None,
+    **parameters,
 ) -> dict:
-    """Train a DQN on `task` and return a summary (also written to DIR/summary.json). With `resume`,
-    go on from the checkpoint in `out`, which is unpickled: it must be one this user's mjcyl wrote
+    """Train a DQN on `task` for `plant` (default the ideal one; `parameters` replace its values by
+    name, as the env's) and return a summary (also written to DIR/summary.json). With `resume`, go
+    on from the checkpoint in `out`, which is unpickled: it must be one this user's mjcyl wrote
     (signed), unless `trust_checkpoint`."""
     config = config or FAST
     get_task(task)
@@ -164,11 +161,7 @@ def train(
     timesteps = config.timesteps if timesteps is None else timesteps
     if timesteps <= 0:
         raise ValueError(f"timesteps must be > 0, got {timesteps}")
-    unknown = set(cylinder) - set(CYLINDER_ARGS)
-    if unknown:
-        raise TypeError(f"unknown arguments {sorted(unknown)}; the cylinder takes {list(CYLINDER_ARGS)}")
-    defaults = inspect.signature(EllipticCylinderEnv).parameters  # the env's defaults, stated once
-    env_kwargs = {name: float(cylinder.get(name, defaults[name].default)) for name in CYLINDER_ARGS}
+    plant = make_plant(plant, **parameters)
     out = Path(out) if out is not None else default_run_dir(task, backend, config, seed)
     checkpoint = read_checkpoint(out / "checkpoint", trust=trust_checkpoint) if resume else None
     if resume and checkpoint is None:
@@ -177,8 +170,8 @@ def train(
         raise FileExistsError(f"{str(out)!r} already holds a run; pass --resume to continue it, or another --out")
     if checkpoint is not None:
         saved = json.loads((out / "config.json").read_text())
-        asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), **env_kwargs}
-        differ = sorted(k for k in asked if json.dumps(saved[k]) != json.dumps(asked[k]))
+        asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), "plant": plant.to_dict()}
+        differ = sorted(k for k in asked if json.dumps(saved.get(k)) != json.dumps(asked[k]))
         if differ:
             raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
         if timesteps <= checkpoint["timesteps"]:
@@ -191,15 +184,15 @@ def train(
         "backend": backend,
         "seed": seed,
         "timesteps": timesteps,
-        **env_kwargs,
+        "plant": plant.to_dict(),
         "config": config.to_dict(),
         "versions": _versions(),
     }
     if checkpoint is None:
         (out / "config.json").write_text(json.dumps(run, indent=1))
-    venv = make_vec_env(config, task, backend, env_kwargs)
+    venv = make_vec_env(config, task, backend, plant)
     if checkpoint is None:
-        model = make_model(config, venv, task, env_kwargs, seed, out / "tb")
+        model = make_model(config, venv, task, plant, seed, out / "tb")
     else:
         # replay_buffer_class None: SB3 sets up the n-step buffer from n_steps again (load_replay_buffer
         # then brings back its contents); the saved class would make it warn that n_steps is ignored
@@ -208,7 +201,7 @@ def train(
         model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
         model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
         model.exploration_schedule.episodes = checkpoint["log"]["episodes"]  # load() reinstalls SB3's own
-    model.mjcyl = {"task": task, "backend": backend, **env_kwargs, "config": config.name, "seed": seed}
+    model.mjcyl = {"task": task, "backend": backend, "plant": plant.to_dict(), "config": config.name, "seed": seed}
 
     epsilon = model.exploration_schedule
     select_reward = config.select == "reward"
@@ -217,7 +210,7 @@ def train(
     )
     callbacks: dict = {"log": log}
     if not select_reward:
-        eval_kwargs = {"task": task, "backend": backend, **env_kwargs}
+        eval_kwargs = {"task": task, "backend": backend, "plant": plant}
         rule = StoppingRule(config.patience, config.min_gain)
         callbacks["evaluation"] = Evaluation(
             eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"

@@ -1,0 +1,292 @@
+"""The plant: the rolling cylinder with its losses, contact and actuator, as one frozen value.
+
+The ideal plant (no losses, no lag, a perfect torque source) is `EllipticCylinder.advance` itself.
+Each realism term adds to the Linden equation, written for the angle θ about the contact point:
+
+    (J + μ_r m h' s) θ̈ = τ(t, θ) − τ_p − τ_f − c θ̇ − μ_r m (g + h'' θ̇²) s
+
+- viscous c: a couple −c θ̇ (drag of the medium, bearing-like losses);
+- rolling resistance μ_r: a couple −μ_r N s with the normal force N = m (g + z̈), z = h(θ), so
+  z̈ = h'' θ̇² + h' θ̈ and θ̈ is solved from the linear equation above; s = sgn θ̇ while rolling. At
+  rest the cylinder sticks (s = 0, θ̈ = 0) while |τ − τ_p(θ)| ≤ μ_r m g; a substep in which θ̇
+  reverses is cut at the stop (θ̇ = 0 found by linear interpolation, the part re-integrated), and
+  the rest of it starts from rest under the stick test;
+- actuator lag T: the actuator's state q follows its command u held over the step as
+  T dq/dt = u − q, which is integrated exactly, q(t) = u + (q₀ − u) e^(−t/T), at every RK4 stage;
+- actuation: "torque" (q is the torque [N m]) or "field": q = (B_x, B_z) is a uniform field in units
+  of full strength acting on a magnet at angle φ_m from the semi-major axis, τ = −τ_max (B_x sin(θ + φ_m)
+  + B_z cos(θ + φ_m)), which is τ_max sin(ψ − θ − φ_m) for the full field at angle ψ, (B_x, B_z) =
+  (cos ψ, −sin ψ) (angles turn like θ, about +y: from +x towards −z).
+
+Contact: the model holds while N > 0 and |F| ≤ μ N, F = m ẍ the plane's horizontal force on the
+cylinder (ẍ = h' θ̇² + h θ̈); `contact` says which of "rolling", "slipping", "airborne" a state is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from analytic.cylinder import ArrayLike, EllipticCylinder
+
+ACTUATIONS = ("torque", "field")
+CONTACTS = ("rolling", "slipping", "airborne")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The physical plant, validated once (SI units): the cylinder (mass [kg], semi-axes a ≥ b [m]),
+    the torque limit tau_max [N m] (with field actuation: the magnet's torque in the full field),
+    viscous c [N m s/rad], rolling_resistance μ_r [m], friction μ (plane–cylinder Coulomb friction),
+    actuator_lag T [s], actuation ("torque" | "field") and magnet_angle φ_m [rad] (field only).
+    The defaults are the paper's ideal plant."""
+
+    mass: float = 0.020
+    a: float = 0.034
+    b: float = 0.026
+    tau_max: float = 1e-3
+    viscous: float = 0.0
+    rolling_resistance: float = 0.0
+    friction: float = 1.0
+    actuator_lag: float = 0.0
+    actuation: str = "torque"
+    magnet_angle: float = 0.0
+    g: float = 9.81
+    cylinder: EllipticCylinder = field(init=False, repr=False, compare=False)
+    _ideal: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        ranges = {  # name: (lowest, whether the lowest is allowed, what it is)
+            "mass": (0.0, False, "kg"),
+            "a": (0.0, False, "m"),
+            "b": (0.0, False, "m"),
+            "tau_max": (0.0, False, "N m"),
+            "viscous": (0.0, True, "N m s/rad"),
+            "rolling_resistance": (0.0, True, "m"),
+            "friction": (0.0, False, "(Coulomb coefficient)"),
+            "actuator_lag": (0.0, True, "s"),
+            "g": (0.0, True, "m/s^2"),
+        }
+        for name, (low, closed, unit) in ranges.items():
+            value = getattr(self, name)
+            ok = isinstance(value, int | float | np.floating) and not isinstance(value, bool) and math.isfinite(value)
+            if not ok or value < low or (value == low and not closed):
+                bound = ">=" if closed else ">"
+                raise ValueError(f"{name} must be a finite number {bound} {low:g} {unit}, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.actuation not in ACTUATIONS:
+            raise ValueError(f"unknown actuation {self.actuation!r}; valid: {list(ACTUATIONS)}")
+        if not (isinstance(self.magnet_angle, int | float | np.floating) and math.isfinite(self.magnet_angle)):
+            raise ValueError(f"magnet_angle must be a finite number of rad, got {self.magnet_angle!r}")
+        if self.actuation == "torque" and self.magnet_angle != 0.0:
+            raise ValueError("magnet_angle is for actuation='field'; a torque source has no magnet")
+        object.__setattr__(self, "magnet_angle", float(self.magnet_angle))
+        object.__setattr__(self, "cylinder", EllipticCylinder(self.mass, self.a, self.b, self.g))
+        lossless = self.viscous == 0.0 and self.rolling_resistance == 0.0
+        object.__setattr__(self, "_ideal", lossless and self.actuator_lag == 0.0 and self.actuation == "torque")
+
+    # -- what the plant is ---------------------------------------------------------------------
+    @property
+    def ideal(self) -> bool:
+        """No losses, no lag, a torque source: EllipticCylinder.advance is the whole step."""
+        return self._ideal
+
+    @property
+    def actuator_size(self) -> int:
+        """Components of the actuator's command and state: 1 (a torque) or 2 (a field vector)."""
+        return 1 if self.actuation == "torque" else 2
+
+    def replace(self, **changes) -> Plant:
+        """A copy with some values changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls) if f.init)
+
+    # -- the actuator ----------------------------------------------------------------------------
+    def off(self) -> tuple[float, ...]:
+        """The actuator's state (and command) when it gives no torque."""
+        return (0.0,) * self.actuator_size
+
+    def field_toward(self, psi: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        """The full field at angle ψ [rad] (measured like θ): the command (B_x, B_z)."""
+        t = np if isinstance(psi, np.ndarray) else math
+        return t.cos(psi), -t.sin(psi)
+
+    def applied_torque(self, theta: ArrayLike, state: tuple) -> ArrayLike:
+        """The torque [N m] the actuator's state gives at angle θ."""
+        if self.actuation == "torque":
+            return state[0]
+        t = np if isinstance(theta, np.ndarray) or isinstance(state[0], np.ndarray) else math
+        phase = theta + self.magnet_angle
+        return self.tau_max * (-state[1] * t.cos(phase) - state[0] * t.sin(phase))
+
+    # -- contact -----------------------------------------------------------------------------------
+    def contact_forces(self, theta: ArrayLike, omega: ArrayLike, state: tuple) -> tuple[ArrayLike, ArrayLike]:
+        """(N, F) [N]: the plane's normal and horizontal (+x) force on the cylinder while it rolls,
+        N = m (g + z̈) and F = m ẍ, at the state (θ, θ̇) with the actuator in `state`."""
+        return self._forces(theta, omega, self.applied_torque(theta, state))
+
+    def _forces(self, theta: ArrayLike, omega: ArrayLike, tau: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        if self.rolling_resistance:
+            theta, omega = np.asarray(theta, dtype=float), np.asarray(omega, dtype=float)
+            tau = np.asarray(tau, dtype=float)
+            accel = self._rates(theta, omega, tau, self._direction(theta, omega, tau))[1]
+            h, h1, h2 = self._heights(theta)
+            m = self.mass
+            normal, friction = m * (self.g + h2 * omega * omega + h1 * accel), m * (h1 * omega * omega + h * accel)
+            return _unwrap(normal), _unwrap(friction)
+        # No stick-slip: one sin/cos and one sqrt for everything (the env asks at every step).
+        t = np if isinstance(theta, np.ndarray) or isinstance(omega, np.ndarray) else math
+        s, c = t.sin(theta), t.cos(theta)
+        a2, b2, ma2, mb2, k_p, k_f, i_c = self.cylinder._k
+        a2s2, b2c2 = a2 * s * s, b2 * c * c
+        d = a2s2 + b2c2
+        h = d**0.5
+        sc = s * c
+        k = a2 - b2
+        w2 = omega * omega
+        inertia = i_c + (ma2 * a2s2 + mb2 * b2c2) / d
+        accel = (tau - self.viscous * omega - k_p * sc / h - k_f * sc * w2 / (d * d)) / inertia
+        h1 = k * sc / h
+        h2 = k * (c * c - s * s) / h - h1 * h1 / h
+        m = self.mass
+        return m * (self.g + h2 * w2 + h1 * accel), m * (h1 * w2 + h * accel)
+
+    @functools.cached_property
+    def safe_speed(self) -> float:
+        """|θ̇| [rad/s] below which the rolling model holds at every angle and any actuator torque
+        within ±τ_max: checked on a grid of θ (every 0.5°) and speeds, with a 10 % margin. Below it a
+        step needs no contact check within; above it the backend checks every substep."""
+        theta = np.linspace(0.0, math.pi, 361)[:, None]
+        for omega in np.arange(0.25, 200.0, 0.25):
+            for w in (omega, -omega):
+                for tau in (-self.tau_max, self.tau_max):
+                    normal, friction = self._forces(theta, np.full_like(theta, w), np.full_like(theta, tau))
+                    weak = normal <= 0.1 * self.mass * self.g
+                    if np.any(weak) or np.any(np.abs(friction) > 0.9 * self.friction * normal):
+                        return max(0.0, 0.9 * (omega - 0.25))
+        return math.inf
+
+    def contact(self, normal: float, friction: float) -> str:
+        """ "airborne" if N ≤ 0, "slipping" if |F| > μ N, else "rolling": where the model holds."""
+        if not normal > 0.0:
+            return "airborne"
+        return "slipping" if abs(friction) > self.friction * normal else "rolling"
+
+    # -- the step --------------------------------------------------------------------------------
+    def advance(
+        self,
+        theta: ArrayLike,
+        omega: ArrayLike,
+        x: ArrayLike,
+        command: tuple,
+        state: tuple | None = None,
+        duration: float = 0.01,
+        substeps: int = 10,
+    ) -> tuple[ArrayLike, ArrayLike, ArrayLike, tuple]:
+        """Advance (θ, θ̇, x) and the actuator's state by `duration` seconds with the actuator's
+        command held (RK4, `substeps` equal steps). `command` and `state` are tuples of
+        `actuator_size` floats or arrays: a torque [N m], or a field (B_x, B_z) in units of full
+        strength. Without lag the state is the command, and `state` may be None."""
+        if self._ideal:
+            theta, omega, x = self.cylinder.advance(theta, omega, x, command[0], duration, substeps)
+            return theta, omega, x, command
+        scalar = all(isinstance(v, float | int) for v in (theta, omega, x))
+        theta, omega, x = (np.array(v, dtype=float, ndmin=1) for v in np.broadcast_arrays(theta, omega, x))
+        command = tuple(np.broadcast_to(np.asarray(c, dtype=float), theta.shape) for c in command)
+        state = command if state is None or self.actuator_lag == 0.0 else state
+        state = tuple(np.broadcast_to(np.asarray(q, dtype=float), theta.shape) for q in state)
+        dt = duration / substeps
+        for k in range(substeps):
+            theta, omega, x = self._substep(theta, omega, x, command, state, k * dt, dt)
+        end = self._actuator(command, state, duration)
+        if scalar:
+            return float(theta[0]), float(omega[0]), float(x[0]), tuple(float(q[0]) for q in end)
+        return theta, omega, x, end
+
+    def _actuator(self, command: tuple, state: tuple, t: float) -> tuple:
+        """The actuator's state t seconds into the step: exact first-order lag."""
+        if self.actuator_lag == 0.0:
+            return command
+        decay = math.exp(-t / self.actuator_lag)
+        return tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
+
+    def _substep(self, theta, omega, x, command, state, t0, dt):
+        torque = lambda th, t: self.applied_torque(th, self._actuator(command, state, t))  # noqa: E731
+        direction = self._direction(theta, omega, torque(theta, t0))
+        t1, w1, x1 = self._rk4(theta, omega, x, torque, direction, t0, dt)
+        if self.rolling_resistance == 0.0:
+            return t1, w1, x1
+        stop = np.flatnonzero((direction != 0) & (w1 * direction <= 0.0))
+        if stop.size:  # θ̇ reached 0 within the substep: stop there, then start again from rest
+            w0 = omega[stop]
+            frac = np.clip(w0 / (w0 - w1[stop]), 0.0, 1.0)
+            sub = lambda q: tuple(v[stop] for v in q)  # noqa: E731
+            torque_sub = lambda th, t: self.applied_torque(th, self._actuator(sub(command), sub(state), t))  # noqa: E731
+            ts, _, xs = self._rk4(theta[stop], w0, x[stop], torque_sub, direction[stop], t0, frac * dt)
+            ws = np.zeros_like(ts)
+            t_stop = t0 + frac * dt
+            again = self._direction(ts, ws, torque_sub(ts, t_stop))
+            ts, ws, xs = self._rk4(ts, ws, xs, torque_sub, again, t_stop, (1.0 - frac) * dt)
+            t1, w1, x1 = t1.copy(), w1.copy(), x1.copy()
+            t1[stop], w1[stop], x1[stop] = ts, ws, xs
+        return t1, w1, x1
+
+    def _rk4(self, theta, omega, x, torque, direction, t0, dt):
+        f = lambda th, w, t: self._rates(th, w, torque(th, t), direction)  # noqa: E731
+        k1t, k1w, k1x = f(theta, omega, t0)
+        k2t, k2w, k2x = f(theta + 0.5 * dt * k1t, omega + 0.5 * dt * k1w, t0 + 0.5 * dt)
+        k3t, k3w, k3x = f(theta + 0.5 * dt * k2t, omega + 0.5 * dt * k2w, t0 + 0.5 * dt)
+        k4t, k4w, k4x = f(theta + dt * k3t, omega + dt * k3w, t0 + dt)
+        theta = theta + dt / 6.0 * (k1t + 2.0 * (k2t + k3t) + k4t)
+        omega = omega + dt / 6.0 * (k1w + 2.0 * (k2w + k3w) + k4w)
+        x = x + dt / 6.0 * (k1x + 2.0 * (k2x + k3x) + k4x)
+        return theta, omega, x
+
+    def _direction(self, theta: np.ndarray, omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """s: sgn θ̇ while moving; at rest the way the net torque turns it, or 0 if it sticks."""
+        direction = np.sign(omega)
+        if self.rolling_resistance == 0.0:
+            return direction
+        net = tau - self.cylinder.potential_torque(theta)
+        start = np.where(np.abs(net) > self.rolling_resistance * self.mass * self.g, np.sign(net), 0.0)
+        return np.where(omega == 0.0, start, direction)
+
+    def _heights(self, theta):
+        """h, h', h'' of the center's height [m, m/rad, m/rad²]."""
+        t = np if isinstance(theta, np.ndarray) else math
+        s, c = t.sin(theta), t.cos(theta)
+        k = self.a * self.a - self.b * self.b
+        h = (self.a * self.a * s * s + self.b * self.b * c * c) ** 0.5
+        h1 = k * s * c / h
+        h2 = k * (c * c - s * s) / h - h1 * h1 / h
+        return h, h1, h2
+
+    def _rates(self, theta, omega, tau, direction):
+        """(θ̇, θ̈, ẋ) with every term; where the cylinder sticks (direction 0 at rest) all are 0."""
+        cyl, m = self.cylinder, self.mass
+        drive = tau - cyl.potential_torque(theta) - cyl.fictitious_torque(theta, omega) - self.viscous * omega
+        inertia = cyl.inertia(theta)
+        h, h1, h2 = self._heights(theta)
+        if self.rolling_resistance:
+            mu_s = self.rolling_resistance * m * direction
+            drive = drive - mu_s * (self.g + h2 * omega * omega)
+            inertia = inertia + mu_s * h1
+            stuck = (direction == 0.0) & (omega == 0.0)
+            accel = np.where(stuck, 0.0, drive / inertia)
+        else:
+            accel = drive / inertia
+        return omega, accel, h * omega
+
+
+def _unwrap(value: np.ndarray):
+    return float(value) if np.ndim(value) == 0 else value
