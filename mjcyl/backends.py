@@ -13,11 +13,14 @@ import math
 from analytic import Plant
 from mjcyl.model import ContactOptions, Physics, load_model
 
-# MuJoCo's contact labels (measured: docs/validation.md). Its friction force sits on the cone's
-# edge from the first physics step of a slip (a slip speed would lag by up to 9 ms at 1e-3 m/s, and
-# its soft contact creeps at up to 1.5e-3 m/s while rolling); the contact flickers off for single
-# physics steps in fast rolling with gaps below 1e-7 m, while a real flight opens a gap.
-SLIP_SATURATION = 0.999  # |F| ≥ this × μ N: slipping
+# MuJoCo's contact labels (measured: docs/validation.md). Rolling, its soft contact slides by at most
+# 6e-7 m per control step (SU and DQN on every task), while a slip of even one step slides it
+# 1.5e-5 m or more: a reading at the step's end alone would miss a slip that the contact, let go for
+# that physics step, shows as N = 0. Its friction force sits on the cone's edge from the first
+# physics step of a lasting slip. The contact flickers off for single physics steps in fast rolling
+# with gaps below 1e-7 m, while a real flight opens a gap.
+SLIP_STEP = 5e-6  # m: the contact point slid this far within the step: slipping ...
+SLIP_SATURATION = 0.999  # ... as where |F| ≥ this × μ N
 AIRBORNE_GAP = 1e-6  # m: the center this far above h(θ): airborne
 
 
@@ -105,9 +108,16 @@ class MujocoBackend:
         vx, vz = cylinder.center_velocity(theta, omega)
         self.physics.set_state(theta, omega, 0.0, cylinder.center_height(theta), vx, vz)
         self._theta0 = float(theta)
+        self._slid = 0.0
 
     def step(self, command: tuple[float, ...]) -> None:
+        before = self._slip()
         self.physics.step(command, self.control_dt)
+        self._slid = abs(self._slip() - before)
+
+    def _slip(self) -> float:
+        """x minus the no-slip rolled distance since reset [m]."""
+        return self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0)
 
     @property
     def theta(self) -> float:
@@ -138,20 +148,19 @@ class MujocoBackend:
         return self.physics.contact_force
 
     def contact(self, normal: float, friction: float) -> str:
-        """ "airborne" where the center is AIRBORNE_GAP above h(θ), "slipping" where the friction
-        force is at the cone's edge, else "rolling"."""
+        """ "airborne" where the center is AIRBORNE_GAP above h(θ), "slipping" where the contact
+        point slid SLIP_STEP within the step or the friction force is at the cone's edge, else
+        "rolling"."""
         if self.z - self.plant.cylinder.center_height(self.theta) > AIRBORNE_GAP:
             return "airborne"
-        if not normal > 0.0:  # a flicker of the contact, without a gap
-            return "rolling"
-        return "slipping" if abs(friction) >= SLIP_SATURATION * self.plant.friction * normal else "rolling"
+        if self._slid > SLIP_STEP:
+            return "slipping"
+        saturated = normal > 0.0 and abs(friction) >= SLIP_SATURATION * self.plant.friction * normal
+        return "slipping" if saturated else "rolling"
 
     def diagnostics(self) -> dict:
         """Penetration [m] and slip [m]: x minus the no-slip rolled distance since reset."""
-        return {
-            "penetration": self.physics.penetration(),
-            "slip": self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0),
-        }
+        return {"penetration": self.physics.penetration(), "slip": self._slip()}
 
     def diverged(self) -> bool:
         values = (self.theta, self.omega, self.x, self.z)

@@ -59,3 +59,124 @@ def zero_crossing_period(t, theta, center):
     idx = np.nonzero((e[:-1] < 0) & (e[1:] >= 0))[0]
     tc = t[idx] - e[idx] * (t[idx + 1] - t[idx]) / (e[idx + 1] - e[idx])
     return np.mean(np.diff(tc))
+
+
+# -- the realism terms, written again here (α/β form; lag and field as ODE states) -------------------
+def _height_derivatives(theta, a, b, eps=1e-4):
+    """h, h', h'' by central differences of h = √(α² + β²): no formula shared with analytic/."""
+    h0, hp, hm = height(theta, a, b), height(theta + eps, a, b), height(theta - eps, a, b)
+    return h0, (hp - hm) / (2 * eps), (hp - 2 * h0 + hm) / eps**2
+
+
+def _torque(theta, q, tau_max, actuation, magnet):
+    if actuation == "torque":
+        return q[0]
+    bx, bz = q  # a magnet along (cos(θ + φ), −sin(θ + φ)) in the field (B_x, B_z): τ_y = (m × B)_y
+    mx, mz = np.cos(theta + magnet), -np.sin(theta + magnet)
+    return tau_max * (mz * bx - mx * bz)
+
+
+def plant_rhs(_t, y, u, m, a, b, c, lag, tau_max, actuation, magnet):
+    """y = [θ, θ̇, x, q...]: the paper's equation with −c θ̇ and the actuator's state q, which follows
+    its command u as T q̇ = u − q (or is u itself without lag)."""
+    n = len(u)
+    q = y[3 : 3 + n] if lag else np.asarray(u)
+    theta, omega = y[0], y[1]
+    tau = _torque(theta, q, tau_max, actuation, magnet) - c * omega
+    dy = rhs(_t, y[:3], tau, m, a, b)
+    dq = (np.asarray(u) - q) / lag if lag else []
+    return [*dy, *dq]
+
+
+def field_command(theta, level, magnet):
+    """The discrete field actions: 90° ahead of (+1) or behind (−1) the magnet now, or off (0)."""
+    if level == 0:
+        return (0.0, 0.0)
+    psi = theta + magnet + level * np.pi / 2
+    return (np.cos(psi), -np.sin(psi))
+
+
+def solve_plant(
+    theta0,
+    omega0,
+    levels,
+    m=0.020,
+    a=0.034,
+    b=0.026,
+    c=0.0,
+    lag=0.0,
+    tau_max=1e-3,
+    actuation="torque",
+    magnet=0.0,
+    dt=0.01,
+):
+    """States [θ, θ̇, x, q...] after each control step, the command of step k being levels[k]·τ_max
+    (torque) or the discrete field action levels[k]; DOP853 at rtol 1e-12."""
+    n = 1 if actuation == "torque" else 2
+    y = np.array([theta0, omega0, 0.0] + [0.0] * n)
+    out = []
+    for level in levels:
+        u = (level * tau_max,) if actuation == "torque" else field_command(y[0], level, magnet)
+        state = y if lag else y[:3]
+        sol = solve_ivp(
+            plant_rhs,
+            (0.0, dt),
+            state,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-14,
+            args=(u, m, a, b, c, lag, tau_max, actuation, magnet),
+        )
+        y = sol.y[:, -1] if lag else np.concatenate([sol.y[:, -1], u])
+        out.append(y.copy())
+    return np.array(out)
+
+
+def contact_forces(theta, omega, tau, m=0.020, a=0.034, b=0.026):
+    """(N, F): m (g + z̈) and m ẍ of the center while it rolls, z = h(θ), ẋ = h θ̇."""
+    accel = rhs(0.0, [theta, omega, 0.0], tau, m, a, b)[1]
+    h, hp, hpp = _height_derivatives(theta, a, b)
+    return m * (G + hpp * omega**2 + hp * accel), m * (hp * omega**2 + h * accel)
+
+
+def free_rocking_with_rolling_resistance(theta0, mu_r, m=0.020, a=0.034, b=0.026, t_end=30.0):
+    """Free rocking from rest at θ0 with a couple −μ_r N sgn θ̇ (N = m (g + z̈), which makes θ̈
+    implicit), each swing integrated to its stop (an event at θ̇ = 0), where the cylinder sticks
+    if |τ_p(θ)| ≤ μ_r m g. Returns the turning angles and the time it comes to rest."""
+
+    def accel(theta, omega, s):
+        alpha, beta = a * np.sin(theta), b * np.cos(theta)
+        s2 = alpha**2 + beta**2
+        inertia = m * (a**2 + b**2) / 4 + m * (a**2 * alpha**2 + b**2 * beta**2) / s2
+        tau_p = m * G * (a / b - b / a) * alpha * beta / np.sqrt(s2)
+        tau_f = m * a * b * (a**2 - b**2) * alpha * beta / s2**2 * omega**2
+        _, hp, hpp = _height_derivatives(theta, a, b)
+        return (-tau_p - tau_f - mu_r * m * s * (G + hpp * omega**2)) / (inertia + mu_r * m * s * hp)
+
+    def tau_p(theta):
+        alpha, beta = a * np.sin(theta), b * np.cos(theta)
+        return m * G * (a / b - b / a) * alpha * beta / np.sqrt(alpha**2 + beta**2)
+
+    theta, t, turns = theta0, 0.0, []
+    while t < t_end:
+        if abs(tau_p(theta)) <= mu_r * m * G:
+            return np.array(turns), t
+        s = -np.sign(tau_p(theta))  # it starts the way gravity pulls it
+
+        def stop(_t, y):
+            return y[1]
+
+        stop.terminal, stop.direction = True, -s
+        sol = solve_ivp(
+            lambda _t, y, s=s: [y[1], accel(y[0], y[1], s)],
+            (0.0, t_end),
+            [theta, 0.0],
+            method="DOP853",
+            rtol=1e-11,
+            atol=1e-13,
+            events=stop,
+            first_step=1e-6,
+        )
+        theta, t = sol.y_events[0][0][0], t + sol.t_events[0][0]
+        turns.append(theta)
+    return np.array(turns), t
