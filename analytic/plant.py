@@ -201,23 +201,26 @@ class Plant:
             theta, omega, x = self.cylinder.advance(theta, omega, x, command[0], duration, substeps)
             return theta, omega, x, command
         scalar = all(isinstance(v, float | int) for v in (theta, omega, x))
-        theta, omega, x = (np.array(v, dtype=float, ndmin=1) for v in np.broadcast_arrays(theta, omega, x))
-        command = tuple(np.broadcast_to(np.asarray(c, dtype=float), theta.shape) for c in command)
+        shape = np.broadcast_shapes(*(np.shape(v) for v in (theta, omega, x, *command, *(state or ()))))
+        # flat inside (the stick-slip stops index elements), the caller's shape outside
+        theta, omega, x = (np.array(np.broadcast_to(v, shape), dtype=float).reshape(-1) for v in (theta, omega, x))
         state = command if state is None or self.actuator_lag == 0.0 else state
-        state = tuple(np.broadcast_to(np.asarray(q, dtype=float), theta.shape) for q in state)
+        command, state = (
+            tuple(np.broadcast_to(np.asarray(q, dtype=float), shape).reshape(-1) for q in v) for v in (command, state)
+        )
         dt = duration / substeps
         for k in range(substeps):
             theta, omega, x = self._substep(theta, omega, x, command, state, k * dt, dt)
         end = self._actuator(command, state, duration)
         if scalar:
             return float(theta[0]), float(omega[0]), float(x[0]), tuple(float(q[0]) for q in end)
-        return theta, omega, x, end
+        return theta.reshape(shape), omega.reshape(shape), x.reshape(shape), tuple(np.reshape(q, shape) for q in end)
 
     def _actuator(self, command: tuple, state: tuple, t: float) -> tuple:
         """The actuator's state t seconds into the step: exact first-order lag."""
         if self.actuator_lag == 0.0:
             return command
-        decay = math.exp(-t / self.actuator_lag)
+        decay = math.exp(-t / self.actuator_lag) if isinstance(t, float | int) else np.exp(-t / self.actuator_lag)
         return tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
 
     def _substep(self, theta, omega, x, command, state, t0, dt):

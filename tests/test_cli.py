@@ -73,3 +73,41 @@ def test_the_cli_grids_are_the_studys():
     from mjcyl import cli, study
 
     assert cli.GRIDS == study.GRIDS and cli.EXECUTORS == study.EXECUTORS
+
+
+def test_the_cli_plant_options_are_the_plants():
+    from analytic import Plant
+    from mjcyl import cli
+
+    assert set(cli.PLANT_OPTIONS) == set(Plant.names()) - {"g"}
+
+
+def test_evaluate_takes_the_realism_options():
+    import json
+
+    out = _cli(
+        "evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json",
+        "--viscous", "3e-5", "--rolling-resistance", "1e-4", "--actuator-lag", "0.005", "--friction", "0.8",
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert (result["viscous"], result["rolling_resistance"], result["actuator_lag"], result["friction"]) == (
+        3e-5, 1e-4, 0.005, 0.8
+    )  # fmt: skip
+    assert result["settling_time"] is not None and result["contact"] == "rolling"
+    table = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--actuation", "field")
+    assert table.returncode == 0 and "plant: actuation field" in table.stdout, table.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--viscous=-1e-5"], "must be a finite number >= 0"),
+        (["--friction", "0"], "must be a finite number > 0"),
+        (["--actuation", "magnetic"], "invalid choice"),
+        (["--magnet-angle", "0.5"], "magnet_angle is for actuation='field'"),
+    ],
+)
+def test_bad_realism_options_are_one_line_errors(args, message):
+    out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", *args)
+    assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr

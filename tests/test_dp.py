@@ -67,3 +67,37 @@ def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
     other = EllipticCylinderEnv(task="v2h", backend="analytic", mass=0.025)
     dp.cached_solve(other.plant, other.theta0, other.theta_ref, shape=(61, 31), progress=False, directory=tmp_path)
     assert len(list((tmp_path / "dp").glob("*.npz"))) == 2
+
+
+def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
+    """With lag the actuator's torque is a third grid axis; the controller follows it from its own
+    commands exactly as the plant does, and the lag-aware optimum beats the optimum of the ideal plant."""
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", actuator_lag=0.02)
+    aware = dp.solve(
+        env.plant, env.theta_ref, dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL), progress=False
+    )
+    assert aware.q.shape == (3, *SMALL, dp.LAG_NODES)
+    controller = dp.DPController(aware, env.plant)
+    traj = rollout(env, controller)
+    assert controller.act == pytest.approx(traj.info[-1]["tau_applied"], abs=1e-15)
+    blind_plant = env.plant.replace(actuator_lag=0.0)
+    blind = dp.solve(
+        blind_plant, env.theta_ref, dp.default_grid(blind_plant, env.theta0, env.theta_ref, SMALL), progress=False
+    )
+    m_aware, m_blind = traj.metrics(), rollout(env, dp.DPController(blind)).metrics()
+    assert m_aware["ise"] < 0.97 * m_blind["ise"] and m_aware["settling_time"] <= m_blind["settling_time"]
+
+
+@pytest.mark.parametrize("values", [{"viscous": 3e-5}, {"actuation": "field"}, {"rolling_resistance": 3e-4}])
+def test_dp_solves_the_real_plant_and_beats_su_there(values):
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", **values)
+    grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)
+    optimum = rollout(env, dp.DPController(dp.solve(env.plant, env.theta_ref, grid, progress=False))).metrics()
+    su = rollout(env, Quantized(SwingUpLQR(env.plant, env.theta_ref, field_angle=False), env.tau_max)).metrics()
+    assert optimum["settling_time"] is not None and optimum["ise"] < su["ise"], (optimum, su)
+
+
+def test_a_lagged_field_is_refused_by_name():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", actuation="field", actuator_lag=0.005)
+    with pytest.raises(ValueError, match="lag with a torque source only"):
+        dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)

@@ -51,3 +51,29 @@ def test_unreachable_target_is_a_clear_error():
     env = EllipticCylinderEnv(task="h2v", backend="analytic", theta_ref=0.6)  # tau_p(0.6) > tau_max
     with pytest.raises(ValueError, match="holding torque"):
         SwingUpLQR(env.plant, env.theta_ref)
+
+
+@pytest.mark.parametrize(
+    "values",
+    [
+        {"viscous": 3e-5},
+        {"rolling_resistance": 3e-4},
+        {"actuator_lag": 0.01},
+        {"actuation": "field", "magnet_angle": 0.5},
+    ],
+    ids=lambda v: next(iter(v)),
+)
+def test_su_settles_on_a_real_plant(values):
+    """Its losses fed back, its LQR on the lagged map, its torque turned into a field angle."""
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", **values)
+    metrics = rollout(env, SwingUpLQR(env.plant, env.theta_ref)).metrics()
+    assert metrics["settling_time"] is not None and metrics["settling_time"] < 5.0, metrics
+
+
+def test_su_feeds_the_losses_back():
+    """Without the feedback the energy it pumps falls short by the losses: the swing-up takes longer."""
+    env = EllipticCylinderEnv(task="h2h", backend="analytic", action_type="continuous", viscous=3e-5)
+    su = SwingUpLQR(env.plant, env.theta_ref)
+    blind = SwingUpLQR(env.plant.replace(viscous=0.0), env.theta_ref)
+    fed, unfed = rollout(env, su).metrics(), rollout(env, blind).metrics()
+    assert fed["ise"] < unfed["ise"], (fed["ise"], unfed["ise"])

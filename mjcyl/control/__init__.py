@@ -21,7 +21,7 @@ def make_controller(
     env = env.unwrapped
     if name == "su":
         continuous = env.action_type == "continuous"
-        su = SwingUpLQR(env.plant, env.theta_ref, field_angle=continuous)
+        su = SwingUpLQR(env.plant, env.theta_ref, field_angle=continuous)  # a field's angle, or a torque to quantize
         return su if continuous else Quantized(su, env.tau_max)
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {list(CONTROLLERS)}")

@@ -27,8 +27,8 @@ class Quantized:
     action_type = "discrete"
 
     def __init__(self, controller: Controller, tau_max: float) -> None:
-        if controller.action_type != "continuous":
-            raise ValueError("only a continuous-torque controller can be quantized")
+        if controller.action_type != "continuous" or getattr(controller, "field_angle", False):
+            raise ValueError("only a continuous-torque controller can be quantized (SU: field_angle=False)")
         self.controller, self.tau_max = controller, tau_max
         self.reset()
 

@@ -44,7 +44,7 @@ from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
 GRID = (801, 401)  # default nodes in θ and ω: scripts/dp_convergence.py shows doubling changes ISE < 1 %
-LAG_NODES = 9  # nodes of the actuator's torque with lag (docs/controllers.md: the ISE against them)
+LAG_NODES = 5  # nodes of the actuator's torque with lag: 9 changed h2v's ISE by 1e-5 (docs/controllers.md)
 CACHE_VERSION = 3  # bump when anything changes what a cached table contains
 ACTIONS = (-1.0, 0.0, 1.0)  # torque per action, in τ_max: the env's actions 0, 1, 2
 

@@ -49,8 +49,9 @@ ROA_HORIZON = 3.0  # s: a state counts as caught if the saturated LQR brings it 
 
 
 class SwingUpLQR:
-    """The SU controller for one plant and target; returns a torque [N m] (with a field and
-    `field_angle`: the field's angle ψ [rad]).
+    """The SU controller for one plant and target; returns a torque [N m], or with a field the
+    field's angle ψ [rad] that gives it (the env's continuous action), unless `field_angle` is False
+    (to be quantized into the three discrete field actions).
 
     The LQR takes over on the largest sublevel set xᵀ S x ≤ c_roa of its cost-to-go from which the
     saturated LQR alone reaches the target (found by simulation on the analytic model, roa_level).
@@ -58,7 +59,7 @@ class SwingUpLQR:
 
     action_type = "continuous"
 
-    def __init__(self, plant: Plant, theta_ref: float, dt: float = 0.01, field_angle: bool = False) -> None:
+    def __init__(self, plant: Plant, theta_ref: float, dt: float = 0.01, field_angle: bool = True) -> None:
         self.plant, self.theta_ref = plant, float(theta_ref)
         self.cylinder, self.tau_max = plant.cylinder, plant.tau_max
         self.field_angle = field_angle and plant.actuation == "field"
@@ -148,7 +149,7 @@ def roa_level(su: SwingUpLQR, dt: float, directions: int = 32, levels: int = 40)
     e, omega = x[:, 0], x[:, 1]
     lagged = su.S.shape[0] == 3
     act = np.full_like(e, su.tau_eq)
-    plant = su.plant.replace(actuation="torque", magnet_angle=0.0)
+    plant = su.plant.replace(actuation="torque", magnet_angle=0.0, rolling_resistance=0.0)  # the LQR's design plant
     for _ in range(round(ROA_HORIZON / dt)):
         tau = su.tau_eq - su.K[0, 0] * e - su.K[0, 1] * omega
         if lagged:
