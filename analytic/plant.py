@@ -200,23 +200,26 @@ class Plant:
         if self._ideal:
             theta, omega, x = self.cylinder.advance(theta, omega, x, command[0], duration, substeps)
             return theta, omega, x, command
-        scalar = all(isinstance(v, float | int) for v in (theta, omega, x))
-        shape = np.broadcast_shapes(*(np.shape(v) for v in (theta, omega, x, *command, *(state or ()))))
+        dt = duration / substeps
+        state = command if state is None or self.actuator_lag == 0.0 else state
+        if all(isinstance(v, float | int) for v in (theta, omega, x, *command, *state)):
+            # floats: plain math, about 20x faster than numpy on arrays of one (the env's case)
+            theta, omega, x = float(theta), float(omega), float(x)
+            for k in range(substeps):
+                theta, omega, x = self._substep(theta, omega, x, command, state, k * dt, dt)
+            return theta, omega, x, self._actuator(command, state, duration)
+        shape = np.broadcast_shapes(*(np.shape(v) for v in (theta, omega, x, *command, *state)))
         # flat inside (the stick-slip stops index elements), the caller's shape outside
         theta, omega, x = (np.array(np.broadcast_to(v, shape), dtype=float).reshape(-1) for v in (theta, omega, x))
-        state = command if state is None or self.actuator_lag == 0.0 else state
         command, state = (
             tuple(np.broadcast_to(np.asarray(q, dtype=float), shape).reshape(-1) for q in v) for v in (command, state)
         )
-        dt = duration / substeps
         for k in range(substeps):
             theta, omega, x = self._substep(theta, omega, x, command, state, k * dt, dt)
         end = self._actuator(command, state, duration)
-        if scalar:
-            return float(theta[0]), float(omega[0]), float(x[0]), tuple(float(q[0]) for q in end)
         return theta.reshape(shape), omega.reshape(shape), x.reshape(shape), tuple(np.reshape(q, shape) for q in end)
 
-    def _actuator(self, command: tuple, state: tuple, t: float) -> tuple:
+    def _actuator(self, command: tuple, state: tuple, t: ArrayLike) -> tuple:
         """The actuator's state t seconds into the step: exact first-order lag."""
         if self.actuator_lag == 0.0:
             return command
@@ -224,17 +227,32 @@ class Plant:
         return tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
 
     def _substep(self, theta, omega, x, command, state, t0, dt):
-        torque = lambda th, t: self.applied_torque(th, self._actuator(command, state, t))  # noqa: E731
+        def torque(th, t):
+            return self.applied_torque(th, self._actuator(command, state, t))
+
         direction = self._direction(theta, omega, torque(theta, t0))
         t1, w1, x1 = self._rk4(theta, omega, x, torque, direction, t0, dt)
         if self.rolling_resistance == 0.0:
             return t1, w1, x1
+        # θ̇ reached 0 within the substep: stop there (θ̇ = 0 by linear interpolation), then go on from rest
+        if isinstance(theta, float):
+            if direction == 0.0 or w1 * direction > 0.0:
+                return t1, w1, x1
+            frac = min(1.0, max(0.0, omega / (omega - w1)))
+            ts, _, xs = self._rk4(theta, omega, x, torque, direction, t0, frac * dt)
+            t_stop = t0 + frac * dt
+            again = self._direction(ts, 0.0, torque(ts, t_stop))
+            return self._rk4(ts, 0.0, xs, torque, again, t_stop, (1.0 - frac) * dt)
         stop = np.flatnonzero((direction != 0) & (w1 * direction <= 0.0))
-        if stop.size:  # θ̇ reached 0 within the substep: stop there, then start again from rest
+        if stop.size:
             w0 = omega[stop]
             frac = np.clip(w0 / (w0 - w1[stop]), 0.0, 1.0)
-            sub = lambda q: tuple(v[stop] for v in q)  # noqa: E731
-            torque_sub = lambda th, t: self.applied_torque(th, self._actuator(sub(command), sub(state), t))  # noqa: E731
+
+            def torque_sub(th, t):
+                return self.applied_torque(
+                    th, self._actuator(tuple(v[stop] for v in command), tuple(v[stop] for v in state), t)
+                )
+
             ts, _, xs = self._rk4(theta[stop], w0, x[stop], torque_sub, direction[stop], t0, frac * dt)
             ws = np.zeros_like(ts)
             t_stop = t0 + frac * dt
@@ -245,7 +263,9 @@ class Plant:
         return t1, w1, x1
 
     def _rk4(self, theta, omega, x, torque, direction, t0, dt):
-        f = lambda th, w, t: self._rates(th, w, torque(th, t), direction)  # noqa: E731
+        def f(th, w, t):
+            return self._rates(th, w, torque(th, t), direction)
+
         k1t, k1w, k1x = f(theta, omega, t0)
         k2t, k2w, k2x = f(theta + 0.5 * dt * k1t, omega + 0.5 * dt * k1w, t0 + 0.5 * dt)
         k3t, k3w, k3x = f(theta + 0.5 * dt * k2t, omega + 0.5 * dt * k2w, t0 + 0.5 * dt)
@@ -255,14 +275,16 @@ class Plant:
         x = x + dt / 6.0 * (k1x + 2.0 * (k2x + k3x) + k4x)
         return theta, omega, x
 
-    def _direction(self, theta: np.ndarray, omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """s: sgn θ̇ while moving; at rest the way the net torque turns it, or 0 if it sticks."""
-        direction = np.sign(omega)
+    def _direction(self, theta: ArrayLike, omega: ArrayLike, tau: ArrayLike) -> ArrayLike:
+        """s: sgn θ̇ while moving; at rest the way the net torque turns it, or 0 if it sticks (written
+        with comparisons only, so it serves floats and arrays alike)."""
+        direction = (omega > 0.0) * 1.0 - (omega < 0.0)
         if self.rolling_resistance == 0.0:
             return direction
         net = tau - self.cylinder.potential_torque(theta)
-        start = np.where(np.abs(net) > self.rolling_resistance * self.mass * self.g, np.sign(net), 0.0)
-        return np.where(omega == 0.0, start, direction)
+        breaks = abs(net) > self.rolling_resistance * self.mass * self.g
+        start = ((net > 0.0) * 1.0 - (net < 0.0)) * breaks
+        return direction + (omega == 0.0) * start
 
     def _heights(self, theta):
         """h, h', h'' of the center's height [m, m/rad, m/rad²]."""
@@ -275,20 +297,26 @@ class Plant:
         return h, h1, h2
 
     def _rates(self, theta, omega, tau, direction):
-        """(θ̇, θ̈, ẋ) with every term; where the cylinder sticks (direction 0 at rest) all are 0."""
-        cyl, m = self.cylinder, self.mass
-        drive = tau - cyl.potential_torque(theta) - cyl.fictitious_torque(theta, omega) - self.viscous * omega
-        inertia = cyl.inertia(theta)
-        h, h1, h2 = self._heights(theta)
+        """(θ̇, θ̈, ẋ) with every term, with one sin/cos and one sqrt; where the cylinder sticks
+        (direction 0 at rest) all are 0."""
+        t = np if isinstance(theta, np.ndarray) else math
+        s, c = t.sin(theta), t.cos(theta)
+        a2, b2, ma2, mb2, k_p, k_f, i_c = self.cylinder._k
+        a2s2, b2c2 = a2 * s * s, b2 * c * c
+        d = a2s2 + b2c2
+        h = d**0.5
+        sc = s * c
+        w2 = omega * omega
+        drive = tau - k_p * sc / h - k_f * sc * w2 / (d * d) - self.viscous * omega
+        inertia = i_c + (ma2 * a2s2 + mb2 * b2c2) / d
         if self.rolling_resistance:
-            mu_s = self.rolling_resistance * m * direction
-            drive = drive - mu_s * (self.g + h2 * omega * omega)
-            inertia = inertia + mu_s * h1
-            stuck = (direction == 0.0) & (omega == 0.0)
-            accel = np.where(stuck, 0.0, drive / inertia)
-        else:
-            accel = drive / inertia
-        return omega, accel, h * omega
+            k = a2 - b2
+            h1 = k * sc / h
+            h2 = k * (c * c - s * s) / h - h1 * h1 / h
+            mu_s = self.rolling_resistance * self.mass * direction
+            moving = (direction != 0.0) | (omega != 0.0)
+            return omega, moving * (drive - mu_s * (self.g + h2 * w2)) / (inertia + mu_s * h1), h * omega
+        return omega, drive / inertia, h * omega
 
 
 def _unwrap(value: np.ndarray):

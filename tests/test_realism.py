@@ -205,3 +205,24 @@ def test_bad_values_name_the_valid_range(values, message):
 def test_an_unknown_plant_value_is_a_type_error():
     with pytest.raises(TypeError, match="damping"):
         EllipticCylinderEnv(backend="analytic", damping=1e-5)
+
+
+@pytest.mark.parametrize("term", [*TERMS, "rolling resistance"])
+def test_floats_and_arrays_step_alike(term):
+    """The plant's step has a float path (the env's) and an array path (the vector env's, the DP's)."""
+    plant = Plant(rolling_resistance=3e-4) if term == "rolling resistance" else Plant(**TERMS[term][0])
+    rng = np.random.default_rng(5)
+    theta, omega = rng.uniform(-1, 2, 16), rng.uniform(-4, 4, 16)
+    omega[:4] = 0.0  # some at rest: the stick test
+    command = tuple(
+        rng.uniform(-1, 1, 16) * (1e-3 if plant.actuation == "torque" else 1) for _ in range(plant.actuator_size)
+    )
+    state = tuple(
+        rng.uniform(-1, 1, 16) * (1e-3 if plant.actuation == "torque" else 1) for _ in range(plant.actuator_size)
+    )
+    vec = plant.advance(theta, omega, np.zeros(16), command, state)
+    for i in range(16):
+        one = plant.advance(float(theta[i]), float(omega[i]), 0.0, tuple(float(c[i]) for c in command),
+                            tuple(float(q[i]) for q in state))  # fmt: skip
+        np.testing.assert_allclose([vec[0][i], vec[1][i], vec[2][i]], one[:3], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose([q[i] for q in vec[3]], one[3], rtol=1e-12, atol=1e-18)
