@@ -69,7 +69,7 @@ def reference(cyl: EllipticCylinder, theta0: float, torques) -> np.ndarray:
 def run(backend: MujocoBackend, theta0: float, torques) -> tuple[np.ndarray, float, float]:
     """θ per control step, and the worst slip and |z − h| along the way."""
     backend.reset(theta0, 0.0)
-    cyl, out, slip, dz = backend.cylinder, [], 0.0, 0.0
+    cyl, out, slip, dz = backend.plant.cylinder, [], 0.0, 0.0
     for tau in torques:
         backend.step((tau,))
         out.append(backend.theta)
