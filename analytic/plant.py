@@ -136,30 +136,10 @@ class Plant:
         return self._forces(theta, omega, self.applied_torque(theta, state))
 
     def _forces(self, theta: ArrayLike, omega: ArrayLike, tau: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
-        if self.rolling_resistance:
-            theta, omega = np.asarray(theta, dtype=float), np.asarray(omega, dtype=float)
-            tau = np.asarray(tau, dtype=float)
-            accel = self._rates(theta, omega, tau, self._direction(theta, omega, tau))[1]
-            h, h1, h2 = self._heights(theta)
-            m = self.mass
-            normal, friction = m * (self.g + h2 * omega * omega + h1 * accel), m * (h1 * omega * omega + h * accel)
-            return _unwrap(normal), _unwrap(friction)
-        # No stick-slip: one sin/cos and one sqrt for everything (the env asks at every step).
-        t = np if isinstance(theta, np.ndarray) or isinstance(omega, np.ndarray) else math
-        s, c = t.sin(theta), t.cos(theta)
-        a2, b2, ma2, mb2, k_p, k_f, i_c = self.cylinder._k
-        a2s2, b2c2 = a2 * s * s, b2 * c * c
-        d = a2s2 + b2c2
-        h = d**0.5
-        sc = s * c
-        k = a2 - b2
+        accel = self._rates(theta, omega, tau, self._direction(theta, omega, tau))[1]
+        h, h1, h2 = self._heights(theta)
         w2 = omega * omega
-        inertia = i_c + (ma2 * a2s2 + mb2 * b2c2) / d
-        accel = (tau - self.viscous * omega - k_p * sc / h - k_f * sc * w2 / (d * d)) / inertia
-        h1 = k * sc / h
-        h2 = k * (c * c - s * s) / h - h1 * h1 / h
-        m = self.mass
-        return m * (self.g + h2 * w2 + h1 * accel), m * (h1 * w2 + h * accel)
+        return self.mass * (self.g + h2 * w2 + h1 * accel), self.mass * (h1 * w2 + h * accel)
 
     @functools.cached_property
     def safe_speed(self) -> float:
@@ -317,7 +297,3 @@ class Plant:
             moving = (direction != 0.0) | (omega != 0.0)
             return omega, moving * (drive - mu_s * (self.g + h2 * w2)) / (inertia + mu_s * h1), h * omega
         return omega, drive / inertia, h * omega
-
-
-def _unwrap(value: np.ndarray):
-    return float(value) if np.ndim(value) == 0 else value

@@ -18,10 +18,14 @@ from mjcyl.model import ContactOptions, Physics, load_model
 # 1.5e-5 m or more: a reading at the step's end alone would miss a slip that the contact, let go for
 # that physics step, shows as N = 0. Its friction force sits on the cone's edge from the first
 # physics step of a lasting slip. The contact flickers off for single physics steps in fast rolling
-# with gaps below 1e-7 m, while a real flight opens a gap.
-SLIP_STEP = 5e-6  # m: the contact point slid this far within the step: slipping ...
+# with gaps below 1e-7 m (7e-6 m with rolling resistance 1e-3 m at 11 rad/s: its rolling friction
+# makes the contact chatter), while a real flight opens a gap of a millimetre within 20 ms.
+# With rolling resistance MuJoCo's (elliptic) cone is saturated by the rolling couple, and its
+# contact creeps while it rolls: by up to 0.6 % (μ_r 3e-4 m) and 2.2 % (1e-3 m) of the distance
+# rolled, about (μ_r / b) / 2 of it; it is allowed for below.
+SLIP_STEP = 5e-6  # m: the contact point slid this far (+ μ_r / b of the distance rolled) within the step: slipping ...
 SLIP_SATURATION = 0.999  # ... as where |F| ≥ this × μ N
-AIRBORNE_GAP = 1e-6  # m: the center this far above h(θ): airborne
+AIRBORNE_GAP = 1e-5  # m: the center this far above h(θ): airborne
 
 
 class AnalyticBackend:
@@ -108,12 +112,15 @@ class MujocoBackend:
         vx, vz = cylinder.center_velocity(theta, omega)
         self.physics.set_state(theta, omega, 0.0, cylinder.center_height(theta), vx, vz)
         self._theta0 = float(theta)
-        self._slid = 0.0
+        self._slid = self._rolled = 0.0
 
     def step(self, command: tuple[float, ...]) -> None:
-        before = self._slip()
+        before, theta = self._slip(), self.theta
         self.physics.step(command, self.control_dt)
         self._slid = abs(self._slip() - before)
+        self._rolled = (
+            abs(self.plant.cylinder.rolled_distance(self.theta, theta)) if self.plant.rolling_resistance else 0.0
+        )
 
     def _slip(self) -> float:
         """x minus the no-slip rolled distance since reset [m]."""
@@ -149,11 +156,11 @@ class MujocoBackend:
 
     def contact(self, normal: float, friction: float) -> str:
         """ "airborne" where the center is AIRBORNE_GAP above h(θ), "slipping" where the contact
-        point slid SLIP_STEP within the step or the friction force is at the cone's edge, else
-        "rolling"."""
+        point slid SLIP_STEP (and the creep rolling resistance brings) within the step or the
+        friction force is at the cone's edge, else "rolling"."""
         if self.z - self.plant.cylinder.center_height(self.theta) > AIRBORNE_GAP:
             return "airborne"
-        if self._slid > SLIP_STEP:
+        if self._slid > SLIP_STEP + self.plant.rolling_resistance / self.plant.b * self._rolled:
             return "slipping"
         saturated = normal > 0.0 and abs(friction) >= SLIP_SATURATION * self.plant.friction * normal
         return "slipping" if saturated else "rolling"

@@ -22,6 +22,7 @@ TERMS = {  # label: the plant's values, each a realistic one for a bench cylinde
     "viscous 3e-5 N m s/rad": {"viscous": 3e-5},
     "rolling resistance 3e-4 m": {"rolling_resistance": 3e-4},
     "friction 0.3": {"friction": 0.3},
+    "friction 0.15": {"friction": 0.15},
     "actuator lag 5 ms": {"actuator_lag": 5e-3},
     "field, magnet at 0": {"actuation": "field"},
 }

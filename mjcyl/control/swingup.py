@@ -149,7 +149,10 @@ def roa_level(su: SwingUpLQR, dt: float, directions: int = 32, levels: int = 40)
     e, omega = x[:, 0], x[:, 1]
     lagged = su.S.shape[0] == 3
     act = np.full_like(e, su.tau_eq)
-    plant = su.plant.replace(actuation="torque", magnet_angle=0.0, rolling_resistance=0.0)  # the LQR's design plant
+    # On the lossless plant (lag kept): with losses, states that pass the target too fast for the
+    # saturated LQR no longer swing back into it within the horizon, which shrank c_roa 8-fold at
+    # c = 3e-5 and made SU overshoot v2v's target; its arrivals on the glide path are slow anyway.
+    plant = su.plant.replace(actuation="torque", magnet_angle=0.0, rolling_resistance=0.0, viscous=0.0)
     for _ in range(round(ROA_HORIZON / dt)):
         tau = su.tau_eq - su.K[0, 0] * e - su.K[0, 1] * omega
         if lagged:
