@@ -46,12 +46,20 @@ def evaluate(
         "theta_ref": env.theta_ref,
         "steps": len(traj.tau),
         "diverged": traj.diverged,
-        "contact": next((i["contact"] for i in traj.info if i.get("contact", "rolling") != "rolling"), "rolling"),
+        **_contact(traj),
         **traj.metrics(),
     }
     if controller == "dqn":
         result["policy"] = str(policy_controller.path)
     return result, traj
+
+
+def _contact(traj: Trajectory) -> dict:
+    """The first contact that was not rolling ("rolling" if none) and the step it came at."""
+    for step, info in enumerate(traj.info, 1):
+        if info.get("contact", "rolling") != "rolling":
+            return {"contact": info["contact"], "contact_step": step}
+    return {"contact": "rolling", "contact_step": None}
 
 
 def table(result: dict) -> str:
@@ -65,7 +73,7 @@ def table(result: dict) -> str:
     realism = realism_text(result)
     lines = [head] + ([f"  plant: {realism}"] if realism else [])
     if result.get("contact", "rolling") != "rolling":
-        lines.append(f"  the contact stopped rolling: {result['contact']}")
+        lines.append(f"  the contact stopped rolling: {result['contact']} at step {result['contact_step']}")
     for name, unit in UNITS.items():
         value = result[name]
         text = "never (outside 0.02 rad at the end)" if value is None else f"{value:.4g}"

@@ -50,6 +50,7 @@ def cell(label: str, task: str) -> list[dict]:
                     "ise": result["ise"],
                     "settling_time": result["settling_time"],
                     "contact": result["contact"],
+                    "contact_step": result["contact_step"],
                     "steps": result["steps"],
                     "wall_s": round(time.perf_counter() - start, 1),
                 }
@@ -90,18 +91,10 @@ def main() -> None:
                 def settle(r: dict) -> str:
                     return "never" if r["settling_time"] is None else f"{r['settling_time']:.2f}"
 
-                contact = (
-                    ", ".join(
-                        sorted(
-                            {
-                                f"{r['contact']} ({b}, step {r['steps']})"
-                                for b, r in pair.items()
-                                if r["contact"] != "rolling"
-                            }
-                        )
-                    )
-                    or "rolling"
-                )
+                broken = [
+                    f"{b}: {r['contact']} at step {r['contact_step']}" for b, r in pair.items() if r["contact_step"]
+                ]
+                contact = ", ".join(broken) or "rolling"
                 lines.append(
                     f"| {label} | {task} | {controller.upper()} | {an['ise']:.3f} | {mj['ise']:.3f} | "
                     f"{mj['ise'] / optimum[label, task, 'mujoco']:.2f} | {mj['ise'] / base:.2f} | {settle(an)} | "

@@ -15,6 +15,8 @@ paper's equation (rtol 1e-12, torque held per 10 ms):
     python scripts/validate_models.py            # the full table (a few minutes)
     python scripts/validate_models.py --quick    # defaults and the timestep sweep only
 Writes validation/table.md, validation/table.json and plots in validation/ (see --out).
+The realism terms (losses, lag, field, contact forces, hop and slip) are cross-validated by
+scripts/validate_realism.py, into the same folder.
 """
 
 from __future__ import annotations
