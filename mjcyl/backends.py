@@ -112,12 +112,13 @@ class MujocoBackend:
         vx, vz = cylinder.center_velocity(theta, omega)
         self.physics.set_state(theta, omega, 0.0, cylinder.center_height(theta), vx, vz)
         self._theta0 = float(theta)
-        self._slid = self._rolled = 0.0
+        self._slid = self._rolled = self._slipped = 0.0
 
     def step(self, command: tuple[float, ...]) -> None:
-        before, theta = self._slip(), self.theta
+        before, theta = self._slipped, self.theta
         self.physics.step(command, self.control_dt)
-        self._slid = abs(self._slip() - before)
+        self._slipped = self._slip()  # once per step: the Fourier series of ∫h costs 10 µs
+        self._slid = abs(self._slipped - before)
         self._rolled = (
             abs(self.plant.cylinder.rolled_distance(self.theta, theta)) if self.plant.rolling_resistance else 0.0
         )
@@ -167,7 +168,7 @@ class MujocoBackend:
 
     def diagnostics(self) -> dict:
         """Penetration [m] and slip [m]: x minus the no-slip rolled distance since reset."""
-        return {"penetration": self.physics.penetration(), "slip": self._slip()}
+        return {"penetration": self.physics.penetration(), "slip": self._slipped}
 
     def diverged(self) -> bool:
         values = (self.theta, self.omega, self.x, self.z)

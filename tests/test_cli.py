@@ -95,8 +95,11 @@ def test_evaluate_takes_the_realism_options():
         3e-5, 1e-4, 0.005, 0.8
     )  # fmt: skip
     assert result["settling_time"] is not None and result["contact"] == "rolling"
-    table = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--actuation", "field")
-    assert table.returncode == 0 and "plant: actuation field" in table.stdout, table.stderr
+    from mjcyl.evaluate import table
+
+    text = table({**result, "actuation": "field", "magnet_angle": 0.5})
+    assert "plant: actuation field, viscous 3e-05 N m s/rad, rolling_resistance 0.0001 m, friction 0.8" in text
+    assert "actuator_lag 0.005 s, magnet_angle 0.5 rad" in text
 
 
 @pytest.mark.parametrize(

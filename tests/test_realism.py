@@ -226,3 +226,16 @@ def test_floats_and_arrays_step_alike(term):
                             tuple(float(q[i]) for q in state))  # fmt: skip
         np.testing.assert_allclose([vec[0][i], vec[1][i], vec[2][i]], one[:3], rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose([q[i] for q in vec[3]], one[3], rtol=1e-12, atol=1e-18)
+
+
+def test_gym_make_takes_the_plant_whole_or_by_its_values():
+    import gymnasium as gym
+
+    import mjcyl  # noqa: F401  (registers the env)
+
+    plant = Plant(viscous=3e-5, actuator_lag=5e-3)
+    whole = gym.make("mjcyl/EllipticCylinder-v0", backend="analytic", plant=plant)
+    named = gym.make("mjcyl/EllipticCylinder-v0", backend="analytic", viscous=3e-5, actuator_lag=5e-3)
+    assert whole.unwrapped.plant == named.unwrapped.plant == plant
+    changed = gym.make("mjcyl/EllipticCylinder-v0", backend="analytic", plant=plant, mass=0.025)
+    assert changed.unwrapped.plant == plant.replace(mass=0.025)
