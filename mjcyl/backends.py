@@ -34,11 +34,14 @@ class AnalyticBackend:
     name = "analytic"
 
     def __init__(self, plant: Plant, control_dt: float, substeps: int = 10) -> None:
-        self.plant = plant
-        self.tau_max = plant.tau_max
         self.control_dt = control_dt
         self.substeps = substeps
+        self.set_plant(plant)
         self.reset(0.0, 0.0)
+
+    def set_plant(self, plant: Plant) -> None:
+        """Another plant from the next reset on."""
+        self.plant, self.tau_max = plant, plant.tau_max
 
     def reset(self, theta: float, omega: float) -> None:
         self.theta, self.omega, self.x, self.time = float(theta), float(omega), 0.0, 0.0
@@ -96,15 +99,20 @@ class MujocoBackend:
     name = "mujoco"
 
     def __init__(self, plant: Plant, control_dt: float, contact: ContactOptions | None = None) -> None:
-        self.plant = plant
-        self.physics = Physics(load_model(plant, contact))
-        self.tau_max = self.physics.tau_max  # read back from the actuator
-        self.control_dt = control_dt
+        self.control_dt, self.contact_options = control_dt, contact
+        self.set_plant(plant)
         n = control_dt / self.physics.model.opt.timestep
         if abs(n - round(n)) > 1e-9:
             timestep = self.physics.model.opt.timestep
             raise ValueError(f"control period {control_dt} s is not a multiple of the timestep {timestep} s")
         self.reset(0.0, 0.0)
+
+    def set_plant(self, plant: Plant) -> None:
+        """Another plant from the next reset on: the model compiled again for it (about 3 ms, which
+        is what keeps it exactly the model a new env would build)."""
+        self.plant = plant
+        self.physics = Physics(load_model(plant, self.contact_options))
+        self.tau_max = self.physics.tau_max  # read back from the actuator
 
     def reset(self, theta: float, omega: float) -> None:
         # Start touching the plane and rolling without slip, so no impact or slip transient.

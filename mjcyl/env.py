@@ -55,6 +55,11 @@ class EllipticCylinderEnv(gym.Env):
     ## Starting State
     The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
     `reset(options={"theta0": ..., "omega0": ...})`. Deterministic: the seed does not move it.
+    `reset(options={"parameters": {"mass": ..., "viscous": ..., ...}})` runs the episode on the
+    env's plant with those values replaced (any of the plant's but `actuation`; a reset without
+    them goes back to the env's plant). The action space stays the env's: a continuous torque is
+    saturated at the episode's τ_max, and a discrete action gives ±its τ_max. MuJoCo recompiles its
+    model then (about 3 ms: `python scripts/bench_env.py`), the analytic backend just swaps the plant.
 
     ## Episode End
     Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state, or
@@ -99,7 +104,7 @@ class EllipticCylinderEnv(gym.Env):
         **parameters,
     ) -> None:
         spec = get_task(task)
-        self.plant = make_plant(plant, **parameters)
+        self.plant = self.base_plant = make_plant(plant, **parameters)
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
         if reward not in rewards.REWARDS:
@@ -146,11 +151,12 @@ class EllipticCylinderEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         options = options or {}
-        unknown = set(options) - {"theta0", "omega0"}
+        unknown = set(options) - {"theta0", "omega0", "parameters"}
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; valid: ['theta0', 'omega0']")
+            raise ValueError(f"unknown reset options {sorted(unknown)}; valid: ['omega0', 'parameters', 'theta0']")
         theta = _finite("theta0", options.get("theta0", self.theta0))
         omega = _finite("omega0", options.get("omega0", 0.0))
+        self._set_plant(self._episode_plant(options.get("parameters") or {}))
         self.backend.reset(theta, omega)
         self._tau = 0.0
         self._steps = 0
@@ -204,6 +210,21 @@ class EllipticCylinderEnv(gym.Env):
             self._renderer = None
 
     # -- helpers -----------------------------------------------------------------------------
+    def _episode_plant(self, parameters: dict) -> Plant:
+        unknown = set(parameters) - set(Plant.names())
+        if unknown:
+            raise ValueError(f"unknown parameters {sorted(unknown)}; valid: {sorted(Plant.names())}")
+        if parameters.get("actuation", self.base_plant.actuation) != self.base_plant.actuation:
+            raise ValueError("the actuation cannot change at reset (it sets the action's meaning); make another env")
+        return self.base_plant.replace(**parameters) if parameters else self.base_plant
+
+    def _set_plant(self, plant: Plant) -> None:
+        if plant == self.plant:
+            return
+        self.backend.set_plant(plant)
+        self.plant, self.cylinder, self.tau_max = plant, plant.cylinder, self.backend.tau_max
+        self.close()  # the picture's cylinder, made again on the next render()
+
     def command(self, action) -> tuple[tuple[float, ...], float]:
         """Map an action to the actuator's command and the torque it asks for [N m] (with a field:
         the torque at the start of the step): the one place where saturation happens."""

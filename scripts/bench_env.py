@@ -3,8 +3,9 @@
     python scripts/bench_env.py [--steps 20000]
 
 Times `env.step` through gymnasium.make (its wrappers included) and through `env.unwrapped`,
-and MuJoCo's bare `mj_step` loop for the same simulated time. A progress bar runs while it measures
-(updated every 1000 steps, which costs nothing measurable); each row prints as soon as it is done.
+MuJoCo's bare `mj_step` loop for the same simulated time, and a reset with new plant values. A
+progress bar runs while it measures (updated every 1000 steps, which costs nothing measurable);
+each row prints as soon as it is done.
 Run it on an otherwise idle machine, a few times: the README quotes the range.
 """
 
@@ -60,6 +61,24 @@ def main() -> None:
     physics.set_state(0.3, 0.0, 0.0, 0.0268, 0.0, 0.0)
     bare = rate(lambda k: mujoco.mj_step(physics.model, physics.data, nstep=n), args.steps, "bare mj_step")
     print(f"bare mj_step(nstep={n}): {bare:.0f} control steps/s ({1e6 / bare / n:.2f} us per mj_step)")
+    # a reset with new plant values (domain randomization): MuJoCo compiles its model again
+    rng = np.random.default_rng(1)
+    for backend in ("analytic", "mujoco"):
+        env = gym.make(mjcyl.ENV_ID, task="h2v", backend=backend).unwrapped
+        times = []
+        for _ in range(200):
+            parameters = {
+                "mass": rng.uniform(0.015, 0.025),
+                "a": rng.uniform(0.028, 0.036),
+                "viscous": rng.uniform(0, 3e-5),
+            }
+            start = time.perf_counter()
+            env.reset(options={"parameters": parameters})
+            times.append(time.perf_counter() - start)
+        ms = 1e3 * np.array(times)
+        print(
+            f"{backend}: reset with new plant values {np.median(ms):.2f} ms median, {np.percentile(ms, 95):.2f} ms p95"
+        )
 
 
 if __name__ == "__main__":
