@@ -146,6 +146,9 @@ def _episode(args: argparse.Namespace):
         policy=args.policy,
         action_type=args.action_type,
         trust_policy=args.trust_policy,
+        sensor_noise=args.sensor_noise,
+        latency=args.latency,
+        seed=args.seed,
         **_plant(args),
     )
 
@@ -300,6 +303,20 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
         choices=["continuous", "discrete"],
         help="default: su continuous (as the paper), dp and dqn discrete (-tau_max, 0, +tau_max)",
     )
+    sensor = parser.add_argument_group(
+        "the sensor (the controller acts on what it gives; the metrics are on the truth)"
+    )
+    sensor.add_argument(
+        "--sensor-noise",
+        type=_noise,
+        metavar="SIGMA_THETA,SIGMA_OMEGA",
+        help="Gaussian noise on the measured angle (rad) and speed (rad/s), e.g. 0.002,0.05 (default none)",
+    )
+    sensor.add_argument(
+        "--latency", type=_non_negative_int, default=0, metavar="STEPS",
+        help="the controller sees the state of STEPS control steps (10 ms each) ago (default 0)",
+    )  # fmt: skip
+    sensor.add_argument("--seed", type=int, default=0, help="seeds the sensor noise (default 0)")
 
 
 def _positive_int(text: str) -> int:
@@ -314,6 +331,20 @@ def _positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
+
+
+def _non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text}")
+    return value
+
+
+def _noise(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected SIGMA_THETA,SIGMA_OMEGA (two numbers), got {text!r}")
+    return _non_negative(parts[0]), _non_negative(parts[1])
 
 
 def _non_negative(text: str) -> float:

@@ -7,6 +7,7 @@ from pathlib import Path
 from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import Trajectory, rollout
+from mjcyl.wrappers import Latency, SensorNoise
 
 UNITS = {
     "ise": "rad² s",
@@ -25,16 +26,26 @@ def evaluate(
     action_type: str | None = None,
     progress: bool = True,
     trust_policy: bool = False,
+    sensor_noise: tuple[float, float] | None = None,
+    latency: int = 0,
+    seed: int = 0,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
     """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
     backend, plant or any of its values: the env's defaults where not given). action_type defaults to the
     controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
-    A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn)."""
+    A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn).
+    The controller acts on what the sensor gives: `sensor_noise` (σθ rad, σω rad/s) and `latency`
+    (control steps) as mjcyl.wrappers has them, drawn from `seed`; the metrics are on the true state."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
     policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
-    traj = rollout(env, policy_controller)
+    sensed = env
+    if sensor_noise is not None:
+        sensed = SensorNoise(sensed, *sensor_noise)
+    if latency:
+        sensed = Latency(sensed, latency)
+    traj = rollout(sensed, policy_controller, seed=seed)
     result = {
         "controller": controller,
         "task": env.task,
@@ -44,6 +55,9 @@ def evaluate(
         "tau_max": env.tau_max,
         "theta0": env.theta0,
         "theta_ref": env.theta_ref,
+        "sensor_noise": list(sensor_noise) if sensor_noise is not None else None,
+        "latency": latency,
+        "seed": seed,
         "steps": len(traj.tau),
         "diverged": traj.diverged,
         **_contact(traj),
@@ -72,6 +86,12 @@ def table(result: dict) -> str:
     )
     realism = realism_text(result)
     lines = [head] + ([f"  plant: {realism}"] if realism else [])
+    if result.get("sensor_noise") or result.get("latency"):
+        noise = result.get("sensor_noise") or (0.0, 0.0)
+        lines.append(
+            f"  sensor: noise {noise[0]:g} rad, {noise[1]:g} rad/s; latency {result.get('latency', 0)} steps; "
+            f"seed {result.get('seed', 0)}"
+        )
     if result.get("contact", "rolling") != "rolling":
         lines.append(f"  the contact stopped rolling: {result['contact']} at step {result['contact_step']}")
     for name, unit in UNITS.items():

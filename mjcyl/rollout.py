@@ -8,23 +8,29 @@ from mjcyl.control.base import Controller
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.timing import CONTROL_DT
 from mjcyl.trajectory import Trajectory
+from mjcyl.wrappers import measured
 
 __all__ = ["Trajectory", "rollout"]
 
 
 def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None = 0) -> Trajectory:
-    """One whole episode (env.episode_steps steps, or until it diverges) from the env's start state."""
-    env = env.unwrapped
-    if controller.action_type != env.action_type:
-        raise ValueError(f"controller gives {controller.action_type} actions but the env takes {env.action_type} ones")
+    """One whole episode (env.episode_steps steps, or until it diverges) from the env's start state.
+    The controller acts on what the sensor measured (`mjcyl.wrappers`: noise, latency; the true
+    state where the env has no sensor wrapper); the trajectory is the true one."""
+    base = env.unwrapped
+    if controller.action_type != base.action_type:
+        raise ValueError(f"controller gives {controller.action_type} actions but the env takes {base.action_type} ones")
     _, info = env.reset(seed=seed)
     controller.reset()
     theta, omega, tau, infos = [info["theta"]], [info["omega"]], [], []
     x, z = [info["x"]], [info["z"]]
     truncated = False
     while not truncated:
-        action = controller(theta[-1], omega[-1])
-        if env.action_type == "continuous":
+        reading = measured(info)
+        if reading[1] is None:
+            raise ValueError("the sensor gives no angular speed (AngleOnly): the controllers need an estimator of it")
+        action = controller(*reading)
+        if base.action_type == "continuous":
             action = np.array([action], dtype=np.float32)
         _, _, _, truncated, info = env.step(action)
         tau.append(info["tau"])
@@ -43,8 +49,8 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         tau=np.array(tau[: n - 1]),
         x=np.array(x),
         z=np.array(z),
-        theta_ref=env.theta_ref,
-        theta0=env.theta0,
+        theta_ref=base.theta_ref,
+        theta0=base.theta0,
         diverged=bool(infos and infos[-1]["diverged"]),
         info=infos,
     )

@@ -2,6 +2,9 @@
 
 Every draw comes from the env's own generator (`np_random`, seeded by `reset(seed=...)`), so the
 same seed gives the same episode; `info` keeps the true state, and the metrics are computed on it.
+The sensor wrappers also put what they measured into `info["measured"]`, (θ, θ̇) in float64 (θ̇
+None where it is not measured): that is what `mjcyl.rollout` gives the controllers, so every
+controller acts on what the sensor gives (without a sensor wrapper: the true state, as before).
 
 - `SensorNoise`: Gaussian noise on the measured θ (σθ rad) and θ̇ (σω rad/s), fresh every step.
 - `Latency`: the observation of k control steps ago (Gymnasium's `DelayObservation`, with the first
@@ -13,6 +16,7 @@ same seed gives the same episode; `info` keeps the true state, and the metrics a
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -22,7 +26,12 @@ from gymnasium.wrappers import DelayObservation
 from analytic import Plant
 
 
-class SensorNoise(gym.ObservationWrapper):
+def measured(info: dict) -> tuple[float, float | None]:
+    """What the sensor measured, (θ, θ̇): the sensor wrappers' reading, else the true state."""
+    return info.get("measured", (info["theta"], info["omega"]))
+
+
+class SensorNoise(gym.Wrapper):
     """Adds N(0, sigma_theta²) to θ and N(0, sigma_omega²) to θ̇ of each observation."""
 
     def __init__(self, env: gym.Env, sigma_theta: float, sigma_omega: float) -> None:
@@ -30,11 +39,22 @@ class SensorNoise(gym.ObservationWrapper):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         super().__init__(env)
-        self.sigma = np.array([sigma_theta, sigma_omega, 0.0])
+        self.sigma = (float(sigma_theta), float(sigma_omega))
 
-    def observation(self, observation: np.ndarray) -> np.ndarray:
-        noise = self.np_random.normal(0.0, 1.0, 3) * self.sigma
-        return (observation + noise).astype(observation.dtype)
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        return self._measure(*self.env.reset(seed=seed, options=options))
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return (*self._measure(observation, info)[:1], reward, terminated, truncated, info)
+
+    def _measure(self, observation: np.ndarray, info: dict):
+        noise = self.np_random.normal(0.0, 1.0, 2) * self.sigma
+        theta, omega = measured(info)
+        info["measured"] = (theta + noise[0], None if omega is None else omega + noise[1])
+        observation = observation.copy()
+        observation[:2] = (observation[:2] + noise).astype(observation.dtype)
+        return observation, info
 
 
 class Latency(DelayObservation):
@@ -42,12 +62,24 @@ class Latency(DelayObservation):
 
     def __init__(self, env: gym.Env, steps: int) -> None:
         super().__init__(env, delay=steps)
+        self._readings: deque = deque()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         observation, info = self.env.reset(seed=seed, options=options)
         self.observation_queue.clear()
         self.observation_queue.extend([observation] * self.delay)
-        return self.observation(observation), info
+        self._readings.clear()
+        self._readings.extend([measured(info)] * self.delay)
+        return self.observation(observation), self._delay_reading(info)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return self.observation(observation), reward, terminated, truncated, self._delay_reading(info)
+
+    def _delay_reading(self, info: dict) -> dict:
+        self._readings.append(measured(info))
+        info["measured"] = self._readings.popleft()
+        return info
 
 
 class AngleOnly(gym.ObservationWrapper):
@@ -58,8 +90,21 @@ class AngleOnly(gym.ObservationWrapper):
         big = np.finfo(np.float32).max
         self.observation_space = gym.spaces.Box(-big, big, shape=(2,), dtype=np.float32)
 
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        observation, info = self.env.reset(seed=seed, options=options)
+        return self.observation(observation), self._angle(info)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return self.observation(observation), reward, terminated, truncated, self._angle(info)
+
     def observation(self, observation: np.ndarray) -> np.ndarray:
         return observation[[0, 2]]
+
+    @staticmethod
+    def _angle(info: dict) -> dict:
+        info["measured"] = (measured(info)[0], None)
+        return info
 
 
 class RandomPlant(gym.Wrapper):

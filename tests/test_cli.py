@@ -114,3 +114,15 @@ def test_evaluate_takes_the_realism_options():
 def test_bad_realism_options_are_one_line_errors(args, message):
     out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", *args)
     assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_evaluate_takes_the_sensor_options():
+    import json
+
+    out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json",
+               "--sensor-noise", "0.002,0.05", "--latency", "1", "--seed", "4")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert (result["sensor_noise"], result["latency"], result["seed"]) == ([0.002, 0.05], 1, 4)
+    bad = _cli("evaluate", "--controller", "su", "--task", "v2h", "--sensor-noise", "0.002")
+    assert bad.returncode == 2 and "SIGMA_THETA,SIGMA_OMEGA" in bad.stderr and "Traceback" not in bad.stderr

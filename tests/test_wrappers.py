@@ -104,3 +104,43 @@ def test_random_plant_draws_from_the_seeded_generator_within_the_ranges():
     assert env.unwrapped.plant.mass == 0.02  # the reset's own value wins
     with pytest.raises(ValueError, match="unknown parameters"):
         RandomPlant(env, {"damping": (0, 1)})
+
+
+class Recorder:
+    """A controller that records what it was given and plays a fixed sequence."""
+
+    action_type = "discrete"
+
+    def __init__(self, actions):
+        self.actions, self.seen = list(actions), []
+
+    def reset(self):
+        self.seen.clear()
+
+    def __call__(self, theta, omega):
+        self.seen.append((theta, omega))
+        return int(self.actions[len(self.seen) - 1])
+
+
+@pytest.mark.parametrize("steps", [0, 2])
+def test_controllers_act_on_what_the_sensor_gives(steps):
+    from mjcyl.rollout import rollout
+
+    actions = np.random.default_rng(2).integers(0, 3, 2048)
+    env = EllipticCylinderEnv(task="h2v", backend="analytic")
+    plain, sensed = Recorder(actions), Recorder(actions)
+    truth = rollout(env, plain)
+    noisy = rollout(Latency(SensorNoise(env, 1e-3, 0.02), steps) if steps else SensorNoise(env, 1e-3, 0.02), sensed)
+    np.testing.assert_array_equal(noisy.theta, truth.theta)  # the same actions: the same true trajectory
+    seen, true = np.array(sensed.seen), np.stack([truth.theta, truth.omega], axis=1)[: len(sensed.seen)]
+    shifted = np.concatenate([np.repeat(true[:1], steps, axis=0), true[: len(true) - steps]]) if steps else true
+    error = seen - shifted
+    assert np.std(error[:, 0]) == pytest.approx(1e-3, rel=0.1) and np.std(error[:, 1]) == pytest.approx(0.02, rel=0.1)
+    np.testing.assert_array_equal(np.array(plain.seen), true)  # no sensor wrapper: the true state, float64
+
+
+def test_an_angle_only_sensor_needs_an_estimator():
+    from mjcyl.rollout import rollout
+
+    with pytest.raises(ValueError, match="need an estimator"):
+        rollout(AngleOnly(EllipticCylinderEnv(task="h2v", backend="analytic")), Recorder([1] * 2048))
