@@ -53,4 +53,5 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         theta0=base.theta0,
         diverged=bool(infos and infos[-1]["diverged"]),
         info=infos,
+        broke=base._broken,
     )

@@ -25,9 +25,14 @@ class Trajectory:
     theta0: float
     diverged: bool = False
     info: list[dict] = field(default_factory=list, repr=False)
+    broke: str | None = None  # where the analytic rolling model stopped holding: "slipping" | "airborne"
 
     def metrics(self) -> dict:
-        return episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT)
+        """The paper's metrics; an episode the rolling model ended early never counts as settled."""
+        metrics = episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT)
+        if self.broke:
+            metrics["settling_time"] = None
+        return metrics
 
     def manoeuvre_end(self) -> float:
         """The span worth showing [s]: twice the settling time, at least 3 s (all of it if it

@@ -46,7 +46,7 @@ def h2h_policy(tmp_path):
 
     from mjcyl.env import EllipticCylinderEnv
 
-    model = DQN("MlpPolicy", EllipticCylinderEnv(task="h2h", backend="analytic"), device="cpu")
+    model = DQN("MlpPolicy", EllipticCylinderEnv(task="h2h", backend="analytic"), device="cpu", seed=0)
     model.mjcyl = {"task": "h2h"}  # what `mjcyl train` records; SB3 saves it in the zip
     path = tmp_path / "h2h.zip"
     model.save(path)
@@ -67,7 +67,10 @@ def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
         "--json",
     )
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["steps"] == 2048
+    result = json.loads(out.stdout)
+    # an untrained net may push one way for good: the cylinder then rolls ever faster until the
+    # rolling model stops holding, where the analytic backend ends the episode
+    assert result["steps"] == 2048 or (result["contact"] != "rolling" and result["steps"] == result["contact_step"])
     out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(h2h_policy), "--task", "h2v")
     assert out.returncode == 0 and "trained for task 'h2h', not 'h2v'" in out.stderr
 
