@@ -148,6 +148,7 @@ def _episode(args: argparse.Namespace):
         trust_policy=args.trust_policy,
         sensor_noise=args.sensor_noise,
         latency=args.latency,
+        angle_only=args.angle_only,
         seed=args.seed,
         **_plant(args),
     )
@@ -315,6 +316,10 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
     sensor.add_argument(
         "--latency", type=_non_negative_int, default=0, metavar="STEPS",
         help="the controller sees the state of STEPS control steps (10 ms each) ago (default 0)",
+    )  # fmt: skip
+    sensor.add_argument(
+        "--angle-only", action="store_true",
+        help="the sensor gives the angle alone: a Kalman filter on the plant's model estimates the speed",
     )  # fmt: skip
     sensor.add_argument("--seed", type=int, default=0, help="seeds the sensor noise (default 0)")
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
+from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import Trajectory, rollout
-from mjcyl.wrappers import Latency, SensorNoise
+from mjcyl.wrappers import AngleOnly, Latency, SensorNoise
 
 UNITS = {
     "ise": "rad² s",
@@ -28,6 +29,7 @@ def evaluate(
     trust_policy: bool = False,
     sensor_noise: tuple[float, float] | None = None,
     latency: int = 0,
+    angle_only: bool = False,
     seed: int = 0,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
@@ -36,7 +38,9 @@ def evaluate(
     controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
     A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn).
     The controller acts on what the sensor gives: `sensor_noise` (σθ rad, σω rad/s) and `latency`
-    (control steps) as mjcyl.wrappers has them, drawn from `seed`; the metrics are on the true state."""
+    (control steps) as mjcyl.wrappers has them, drawn from `seed`; with `angle_only` the sensor gives θ
+    alone and a Kalman filter on the env's plant estimates θ̇ for the controller (mjcyl.control.estimator,
+    weighing the angle by the noise's σθ, or 1e-4 rad without noise). The metrics are on the true state."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
     policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
@@ -45,6 +49,11 @@ def evaluate(
         sensed = SensorNoise(sensed, *sensor_noise)
     if latency:
         sensed = Latency(sensed, latency)
+    if angle_only:
+        sensed = AngleOnly(sensed)
+        sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
+        estimator = KalmanEstimator(env.plant, sigma)
+        policy_controller = Estimated(policy_controller, estimator, torque_of(env.plant, env.action_type))
     traj = rollout(sensed, policy_controller, seed=seed)
     result = {
         "controller": controller,
@@ -57,6 +66,7 @@ def evaluate(
         "theta_ref": env.theta_ref,
         "sensor_noise": list(sensor_noise) if sensor_noise is not None else None,
         "latency": latency,
+        "angle_only": angle_only,
         "seed": seed,
         "steps": len(traj.tau),
         "diverged": traj.diverged,
@@ -64,7 +74,7 @@ def evaluate(
         **traj.metrics(),
     }
     if controller == "dqn":
-        result["policy"] = str(policy_controller.path)
+        result["policy"] = str(getattr(policy_controller, "controller", policy_controller).path)
     return result, traj
 
 
@@ -86,11 +96,12 @@ def table(result: dict) -> str:
     )
     realism = realism_text(result)
     lines = [head] + ([f"  plant: {realism}"] if realism else [])
-    if result.get("sensor_noise") or result.get("latency"):
+    if result.get("sensor_noise") or result.get("latency") or result.get("angle_only"):
         noise = result.get("sensor_noise") or (0.0, 0.0)
         lines.append(
             f"  sensor: noise {noise[0]:g} rad, {noise[1]:g} rad/s; latency {result.get('latency', 0)} steps; "
-            f"seed {result.get('seed', 0)}"
+            + ("angle only (θ̇ from a Kalman filter); " if result.get("angle_only") else "")
+            + f"seed {result.get('seed', 0)}"
         )
     if result.get("contact", "rolling") != "rolling":
         lines.append(f"  the contact stopped rolling: {result['contact']} at step {result['contact_step']}")

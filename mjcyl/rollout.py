@@ -27,8 +27,11 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
     truncated = False
     while not truncated:
         reading = measured(info)
-        if reading[1] is None:
-            raise ValueError("the sensor gives no angular speed (AngleOnly): the controllers need an estimator of it")
+        if reading[1] is None and not getattr(controller, "estimates", False):
+            raise ValueError(
+                "the sensor gives no angular speed (AngleOnly): the controllers need an estimator of it "
+                "(mjcyl.control.estimator.Estimated)"
+            )
         action = controller(*reading)
         if base.action_type == "continuous":
             action = np.array([action], dtype=np.float32)

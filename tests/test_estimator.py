@@ -1,0 +1,40 @@
+"""The Kalman filter for the angle-only sensor: its speed against the true one, and controllers on it."""
+
+import numpy as np
+import pytest
+
+from mjcyl.control import SwingUpLQR
+from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.evaluate import evaluate
+from mjcyl.rollout import rollout
+from mjcyl.wrappers import AngleOnly, SensorNoise
+
+SIGMA = 2e-3  # rad: the angle sensor's noise
+
+
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+def test_the_filter_tracks_the_true_speed_from_noisy_angles(backend):
+    env = EllipticCylinderEnv(task="h2v", backend=backend, action_type="continuous")
+    estimator = KalmanEstimator(env.plant, SIGMA)
+    estimates = []
+    update = estimator.update
+    estimator.update = lambda theta: estimates.append(update(theta)) or estimates[-1]
+    controller = Estimated(SwingUpLQR(env.plant, env.theta_ref), estimator, torque_of(env.plant, "continuous"))
+    traj = rollout(AngleOnly(SensorNoise(env, SIGMA, 0.0)), controller, seed=1)
+    estimates = np.array(estimates)
+    n = len(estimates)
+    speed = np.sqrt(np.mean((estimates[:, 1] - traj.omega[:n]) ** 2))
+    angle = np.sqrt(np.mean((estimates[:, 0] - traj.theta[:n]) ** 2))
+    measured = traj.theta[:n] + np.random.default_rng(0).normal(0.0, SIGMA, n)
+    quotient = np.sqrt(np.mean((np.diff(measured) / 0.01 - traj.omega[1:n]) ** 2))  # the naive estimate
+    assert speed < 0.1 and speed < 0.3 * quotient, (speed, quotient)  # measured: 0.064 against 0.29 rad/s
+    assert angle < SIGMA  # and it smooths the angle too (1.5 mrad)
+    assert traj.metrics()["settling_time"] is not None
+
+
+@pytest.mark.parametrize("controller", ["su", "dqn"])
+def test_controllers_settle_and_hold_on_the_angle_alone(controller):
+    result, _ = evaluate(controller, task="h2h", backend="mujoco", angle_only=True, sensor_noise=(SIGMA, 0.0))
+    assert result["settling_time"] is not None and result["error_band"] < 0.02, result
+    assert result["angle_only"] and result["sensor_noise"] == [SIGMA, 0.0]
