@@ -149,6 +149,7 @@ def _episode(args: argparse.Namespace):
         sensor_noise=args.sensor_noise,
         latency=args.latency,
         angle_only=args.angle_only,
+        predict=args.predict,
         seed=args.seed,
         **_plant(args),
     )
@@ -320,6 +321,11 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
     sensor.add_argument(
         "--angle-only", action="store_true",
         help="the sensor gives the angle alone: a Kalman filter on the plant's model estimates the speed",
+    )  # fmt: skip
+    sensor.add_argument(
+        "--predict", action="store_true",
+        help="carry the --latency old reading to now through the plant's model under the torques commanded since "
+        "(a Smith predictor) before the controller acts",
     )  # fmt: skip
     sensor.add_argument("--seed", type=int, default=0, help="seeds the sensor noise (default 0)")
 

@@ -30,6 +30,7 @@ def evaluate(
     sensor_noise: tuple[float, float] | None = None,
     latency: int = 0,
     angle_only: bool = False,
+    predict: bool = False,
     seed: int = 0,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
@@ -40,7 +41,9 @@ def evaluate(
     The controller acts on what the sensor gives: `sensor_noise` (σθ rad, σω rad/s) and `latency`
     (control steps) as mjcyl.wrappers has them, drawn from `seed`; with `angle_only` the sensor gives θ
     alone and a Kalman filter on the env's plant estimates θ̇ for the controller (mjcyl.control.estimator,
-    weighing the angle by the noise's σθ, or 1e-4 rad without noise). The metrics are on the true state."""
+    weighing the angle by the noise's σθ, or 1e-4 rad without noise); with `predict` the controller
+    acts on the delayed reading carried to now through the plant's map under the torques commanded
+    since (a Smith predictor). The metrics are on the true state."""
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
     policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
@@ -49,11 +52,15 @@ def evaluate(
         sensed = SensorNoise(sensed, *sensor_noise)
     if latency:
         sensed = Latency(sensed, latency)
+    estimator = None
     if angle_only:
         sensed = AngleOnly(sensed)
         sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
         estimator = KalmanEstimator(env.plant, sigma)
-        policy_controller = Estimated(policy_controller, estimator, torque_of(env.plant, env.action_type))
+    if angle_only or predict:
+        policy_controller = Estimated(
+            policy_controller, torque_of(env.plant, env.action_type), env.plant, estimator, latency if predict else 0
+        )
     traj = rollout(sensed, policy_controller, seed=seed)
     result = {
         "controller": controller,
@@ -67,6 +74,7 @@ def evaluate(
         "sensor_noise": list(sensor_noise) if sensor_noise is not None else None,
         "latency": latency,
         "angle_only": angle_only,
+        "predict": predict,
         "seed": seed,
         "steps": len(traj.tau),
         "diverged": traj.diverged,
@@ -101,6 +109,7 @@ def table(result: dict) -> str:
         lines.append(
             f"  sensor: noise {noise[0]:g} rad, {noise[1]:g} rad/s; latency {result.get('latency', 0)} steps; "
             + ("angle only (θ̇ from a Kalman filter); " if result.get("angle_only") else "")
+            + ("carried to now by the model; " if result.get("predict") else "")
             + f"seed {result.get('seed', 0)}"
         )
     if result.get("contact", "rolling") != "rolling":

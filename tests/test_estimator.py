@@ -20,7 +20,9 @@ def test_the_filter_tracks_the_true_speed_from_noisy_angles(backend):
     estimates = []
     update = estimator.update
     estimator.update = lambda theta: estimates.append(update(theta)) or estimates[-1]
-    controller = Estimated(SwingUpLQR(env.plant, env.theta_ref), estimator, torque_of(env.plant, "continuous"))
+    controller = Estimated(
+        SwingUpLQR(env.plant, env.theta_ref), torque_of(env.plant, "continuous"), env.plant, estimator
+    )
     traj = rollout(AngleOnly(SensorNoise(env, SIGMA, 0.0)), controller, seed=1)
     estimates = np.array(estimates)
     n = len(estimates)
@@ -38,3 +40,15 @@ def test_controllers_settle_and_hold_on_the_angle_alone(controller):
     result, _ = evaluate(controller, task="h2h", backend="mujoco", angle_only=True, sensor_noise=(SIGMA, 0.0))
     assert result["settling_time"] is not None and result["error_band"] < 0.02, result
     assert result["angle_only"] and result["sensor_noise"] == [SIGMA, 0.0]
+
+
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+def test_a_predictor_gives_the_shipped_dqn_its_hold_back_under_latency(backend):
+    """Three steps (30 ms) of latency make the shipped DQN lose h2v's upright; carried to now through
+    the plant's map under the torques it commanded since, the reading is the state again."""
+    nominal, _ = evaluate("dqn", task="h2v", backend=backend)
+    late, _ = evaluate("dqn", task="h2v", backend=backend, latency=3)
+    predicted, _ = evaluate("dqn", task="h2v", backend=backend, latency=3, predict=True)
+    assert late["settling_time"] is None and late["error_band"] > 0.1
+    assert predicted["settling_time"] is not None and predicted["error_band"] < 0.02
+    assert predicted["ise"] == pytest.approx(nominal["ise"], rel=0.01)

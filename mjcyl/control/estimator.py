@@ -72,23 +72,55 @@ class KalmanEstimator:
 
 
 class Estimated:
-    """A controller fed by the estimator: it takes the sensor's (θ, θ̇ or None) and acts on (θ̂, θ̂̇)
-    where θ̇ is not measured. `torque_of(action)` is the torque the action commands [N m]."""
+    """A controller fed the state now, estimated from what the sensor gives: it takes the sensor's
+    (θ, θ̇ or None), `latency` control steps old, and acts on (θ̂, θ̂̇) of this step.
+
+    - θ̇ not measured (`AngleOnly`): the Kalman filter `estimator` estimates the state at the
+      measurement's time (it advances only when the measured time does: the first reading is held).
+    - latency k: the state at the measurement's time is carried to now through the plant's map
+      under the k torques commanded since (the controller knows them), as a Smith predictor does.
+
+    `torque_of(action, θ)` is the torque an action commands [N m]."""
 
     estimates = True  # the rollout may hand it no θ̇
 
-    def __init__(self, controller, estimator: KalmanEstimator, torque_of) -> None:
-        self.controller, self.estimator, self.torque_of = controller, estimator, torque_of
+    def __init__(self, controller, torque_of, plant: Plant, estimator: KalmanEstimator | None = None, latency: int = 0):
+        if not (isinstance(latency, int) and latency >= 0):
+            raise ValueError(f"latency must be an int >= 0 control steps, got {latency!r}")
+        self.controller, self.torque_of, self.estimator, self.latency = controller, torque_of, estimator, latency
+        self.plant = plant.replace(actuation="torque", magnet_angle=0.0, actuator_lag=0.0)  # the torque is the input
         self.action_type = controller.action_type
+        self.reset()
 
     def reset(self) -> None:
         self.controller.reset()
-        self.estimator.reset()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.pending: list[float] = []  # the torques commanded since the measured state, oldest first
+        self.steps = 0
 
     def __call__(self, theta: float, omega: float | None):
-        theta_hat, omega_hat = self.estimator.update(theta)
-        action = self.controller(theta_hat, omega_hat if omega is None else omega)
-        self.estimator.predict(self.torque_of(action, theta_hat))
+        fresh = self.steps == 0 or self.steps >= self.latency  # a new measurement time (not the held first reading)
+        if self.estimator is not None and fresh:
+            theta_m, omega_m = self.estimator.update(theta)
+        else:
+            theta_m, omega_m = (theta, omega) if omega is not None else (self.estimator.x[0], self.estimator.x[1])
+        if omega is not None:
+            omega_m = omega
+        state = (float(theta_m), float(omega_m))
+        for tau in self.pending:  # carry the measured state to now
+            theta_p, omega_p, _, _ = self.plant.advance(*state, 0.0, (tau,), None, CONTROL_DT, ANALYTIC_SUBSTEPS)
+            state = (theta_p, omega_p)
+        action = self.controller(*state)
+        tau = self.torque_of(action, state[0])
+        if len(self.pending) == self.latency:  # the oldest command moves the filter's state one step on
+            if self.estimator is not None:
+                self.estimator.predict(self.pending[0] if self.latency else tau)
+            if self.latency:
+                self.pending.pop(0)
+        if self.latency:
+            self.pending.append(tau)
+        self.steps += 1
         return action
 
 
