@@ -121,6 +121,17 @@ class Plant:
         t = np if isinstance(psi, np.ndarray) else math
         return t.cos(psi), -t.sin(psi)
 
+    def discrete_command(self, level: ArrayLike, theta: ArrayLike) -> tuple:
+        """The actuator's command for a discrete action, its torque level in τ_max (−1, 0, +1), with
+        θ measured at the step's start: the torque, or the full field 90° ahead of (+1) or behind
+        (−1) the magnet, off for 0. Floats or arrays (the env's, the vector env's and the DP's)."""
+        if self.actuation == "torque":
+            return (level * self.tau_max,)
+        b_x, b_z = self.field_toward(theta + self.magnet_angle + level * (math.pi / 2))
+        if isinstance(level, np.ndarray) or isinstance(theta, np.ndarray):
+            return np.where(level == 0, 0.0, b_x), np.where(level == 0, 0.0, b_z)
+        return (0.0, 0.0) if level == 0 else (b_x, b_z)
+
     def applied_torque(self, theta: ArrayLike, state: tuple) -> ArrayLike:
         """The torque [N m] the actuator's state gives at angle θ."""
         if self.actuation == "torque":

@@ -237,10 +237,7 @@ class EllipticCylinderEnv(gym.Env):
             level = int(action) - 1
             if not field:
                 return (level * self.tau_max,), level * self.tau_max
-            if level == 0:
-                return self.plant.off(), 0.0
-            psi = self.backend.theta + self.plant.magnet_angle + level * math.pi / 2
-            return self.plant.field_toward(psi), level * self.tau_max
+            return self.plant.discrete_command(level, self.backend.theta), level * self.tau_max
         value = np.asarray(action, dtype=np.float64).reshape(-1)
         what = "field angle in rad" if field else "torque in N m"
         if value.shape != (1,) or not np.isfinite(value[0]):

@@ -108,13 +108,8 @@ class AnalyticVecEnv(VecEnv):
     def step_wait(self):
         level = self._actions - 1
         tau = level * self.tau_max
-        p = self.plant
-        if p.actuation == "torque":
-            command = (tau,)
-        else:  # the field 90° ahead of or behind the magnet as it is now, or off
-            b_x, b_z = p.field_toward(self.theta + p.magnet_angle + level * (np.pi / 2))
-            command = (np.where(level == 0, 0.0, b_x), np.where(level == 0, 0.0, b_z))
-        self.theta, self.omega, _, self.actuator = p.advance(
+        command = self.plant.discrete_command(level, self.theta)
+        self.theta, self.omega, _, self.actuator = self.plant.advance(
             self.theta, self.omega, 0.0, command, self.actuator, CONTROL_DT, ANALYTIC_SUBSTEPS
         )
         self.steps += 1

@@ -116,15 +116,6 @@ class DPSolution:
         return float(np.min(_interpolate(self.q, self.grid, theta, omega, act)))
 
 
-def commands(plant: Plant, theta: np.ndarray, level: float) -> tuple[np.ndarray, ...]:
-    """The actuator's command for an action (its torque level in τ_max) at angles θ: the env's."""
-    if plant.actuation == "torque":
-        return (np.full_like(theta, level * plant.tau_max),)
-    if level == 0.0:
-        return (np.zeros_like(theta), np.zeros_like(theta))
-    return plant.field_toward(theta + plant.magnet_angle + level * (math.pi / 2))
-
-
 def transition_matrices(
     plant: Plant, grid: Grid, dt: float = CONTROL_DT, substeps: int = ANALYTIC_SUBSTEPS
 ) -> list[list[scipy.sparse.csr_matrix]]:
@@ -135,7 +126,7 @@ def transition_matrices(
     rows = np.repeat(np.arange(theta.size), 4)
     matrices = []
     for level in ACTIONS:
-        command = commands(plant, theta, level)
+        command = plant.discrete_command(level, theta)
         per_act = []
         for q in grid.act:
             state = (np.full_like(theta, q),) if grid.n_act > 1 else None

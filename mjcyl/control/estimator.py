@@ -100,14 +100,12 @@ class Estimated:
         self.steps = 0
 
     def __call__(self, theta: float, omega: float | None):
-        fresh = self.steps == 0 or self.steps >= self.latency  # a new measurement time (not the held first reading)
-        if self.estimator is not None and fresh:
-            theta_m, omega_m = self.estimator.update(theta)
-        else:
-            theta_m, omega_m = (theta, omega) if omega is not None else (self.estimator.x[0], self.estimator.x[1])
-        if omega is not None:
-            omega_m = omega
-        state = (float(theta_m), float(omega_m))
+        state = (theta, omega)
+        if self.estimator is not None:
+            if self.steps == 0 or self.steps >= self.latency:  # a new measurement time, not the held first reading
+                self.estimator.update(theta)
+            theta_hat, omega_hat = self.estimator.x
+            state = (float(theta_hat), float(omega_hat) if omega is None else omega)
         for tau in self.pending:  # carry the measured state to now
             theta_p, omega_p, _, _ = self.plant.advance(*state, 0.0, (tau,), None, CONTROL_DT, ANALYTIC_SUBSTEPS)
             state = (theta_p, omega_p)
