@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,6 +59,8 @@ class Plant:
     g: float = 9.81
     cylinder: EllipticCylinder = field(init=False, repr=False, compare=False)
     _ideal: bool = field(init=False, repr=False, compare=False)
+    _lagged: bool = field(init=False, repr=False, compare=False)  # some actuator_lag > 0
+    _rolling: bool = field(init=False, repr=False, compare=False)  # some rolling_resistance > 0
 
     def __post_init__(self) -> None:
         ranges = {  # name: (lowest, whether the lowest is allowed, what it is)
@@ -86,8 +89,53 @@ class Plant:
             raise ValueError("magnet_angle is for actuation='field'; a torque source has no magnet")
         object.__setattr__(self, "magnet_angle", float(self.magnet_angle))
         object.__setattr__(self, "cylinder", EllipticCylinder(self.mass, self.a, self.b, self.g))
-        lossless = self.viscous == 0.0 and self.rolling_resistance == 0.0
-        object.__setattr__(self, "_ideal", lossless and self.actuator_lag == 0.0 and self.actuation == "torque")
+        self._flag()
+
+    def _flag(self) -> None:
+        lagged, rolling = bool(np.any(self.actuator_lag > 0.0)), bool(np.any(self.rolling_resistance > 0.0))
+        lossless = not rolling and not np.any(self.viscous > 0.0)
+        object.__setattr__(self, "_lagged", lagged)
+        object.__setattr__(self, "_rolling", rolling)
+        object.__setattr__(self, "_ideal", lossless and not lagged and self.actuation == "torque")
+
+    # -- many plants as one ----------------------------------------------------------------------
+    @classmethod
+    def stack(cls, plants: Sequence[Plant]) -> Plant:
+        """n plants as one batch: each value an array of n (the actuation, which sets what an action
+        means, must be shared). `advance`, `applied_torque`, `discrete_command`, `contact_forces` and
+        the cylinder's functions broadcast over it, one element per plant (the vector env's per-env
+        cylinders); each plant was validated on its own."""
+        if not plants or len({p.actuation for p in plants}) != 1:
+            raise ValueError("stack wants one or more plants that share their actuation")
+        values = {n: np.array([getattr(p, n) for p in plants]) for n in cls.names() if n != "actuation"}
+        k = tuple(np.array(v) for v in zip(*(p.cylinder._k for p in plants), strict=True))
+        return cls._batch(plants[0].actuation, values, k)
+
+    @classmethod
+    def _batch(cls, actuation: str, values: dict, k: tuple) -> Plant:
+        batch = object.__new__(cls)
+        for name, value in values.items():
+            object.__setattr__(batch, name, value)
+        object.__setattr__(batch, "actuation", actuation)
+        cylinder = object.__new__(EllipticCylinder)  # the same numbers, as arrays: no per-element checks again
+        for name in ("mass", "a", "b", "g"):
+            object.__setattr__(cylinder, name, values[name])
+        object.__setattr__(cylinder, "_k", k)
+        object.__setattr__(batch, "cylinder", cylinder)
+        batch._flag()
+        return batch
+
+    @property
+    def size(self) -> int | None:
+        """How many plants a batch (`stack`) holds; None for one plant."""
+        return self.mass.size if isinstance(self.mass, np.ndarray) else None
+
+    def take(self, index: np.ndarray) -> Plant:
+        """The plants at `index` of a batch (one plant: itself, which serves every element)."""
+        if self.size is None:
+            return self
+        values = {n: getattr(self, n)[index] for n in self.names() if n != "actuation"}
+        return self._batch(self.actuation, values, tuple(v[index] for v in self.cylinder._k))
 
     # -- what the plant is ---------------------------------------------------------------------
     @property
@@ -192,7 +240,7 @@ class Plant:
             theta, omega, x = self.cylinder.advance(theta, omega, x, command[0], duration, substeps)
             return theta, omega, x, command
         dt = duration / substeps
-        state = command if state is None or self.actuator_lag == 0.0 else state
+        state = command if state is None or not self._lagged else state
         if all(isinstance(v, float | int) for v in (theta, omega, x, *command, *state)):
             # floats: plain math, about 20x faster than numpy on arrays of one (the env's case)
             theta, omega, x = float(theta), float(omega), float(x)
@@ -212,9 +260,13 @@ class Plant:
 
     def _actuator(self, command: tuple, state: tuple, t: ArrayLike) -> tuple:
         """The actuator's state t seconds into the step: exact first-order lag."""
-        if self.actuator_lag == 0.0:
+        if not self._lagged:
             return command
-        decay = math.exp(-t / self.actuator_lag) if isinstance(t, float | int) else np.exp(-t / self.actuator_lag)
+        lag = self.actuator_lag
+        if isinstance(lag, np.ndarray):  # a batch, where some may have no lag: q = u there
+            decay = np.exp(-t / np.where(lag > 0.0, lag, 1.0)) * (lag > 0.0)
+        else:
+            decay = math.exp(-t / lag) if isinstance(t, float | int) else np.exp(-t / lag)
         return tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
 
     def _substep(self, theta, omega, x, command, state, t0, dt):
@@ -223,7 +275,7 @@ class Plant:
 
         direction = self._direction(theta, omega, torque(theta, t0))
         t1, w1, x1 = self._rk4(theta, omega, x, torque, direction, t0, dt)
-        if self.rolling_resistance == 0.0:
+        if not self._rolling:
             return t1, w1, x1
         # θ̇ reached 0 within the substep: stop there (θ̇ = 0 by linear interpolation), then go on from rest
         if isinstance(theta, float):
@@ -234,21 +286,21 @@ class Plant:
             t_stop = t0 + frac * dt
             again = self._direction(ts, 0.0, torque(ts, t_stop))
             return self._rk4(ts, 0.0, xs, torque, again, t_stop, (1.0 - frac) * dt)
-        stop = np.flatnonzero((direction != 0) & (w1 * direction <= 0.0))
+        stop = np.flatnonzero((direction != 0) & (w1 * direction <= 0.0) & (self.rolling_resistance > 0.0))
         if stop.size:
             w0 = omega[stop]
             frac = np.clip(w0 / (w0 - w1[stop]), 0.0, 1.0)
+            sub = self.take(stop)  # a batch's plants at those elements
+            command_sub, state_sub = tuple(v[stop] for v in command), tuple(v[stop] for v in state)
 
             def torque_sub(th, t):
-                return self.applied_torque(
-                    th, self._actuator(tuple(v[stop] for v in command), tuple(v[stop] for v in state), t)
-                )
+                return sub.applied_torque(th, sub._actuator(command_sub, state_sub, t))
 
-            ts, _, xs = self._rk4(theta[stop], w0, x[stop], torque_sub, direction[stop], t0, frac * dt)
+            ts, _, xs = sub._rk4(theta[stop], w0, x[stop], torque_sub, direction[stop], t0, frac * dt)
             ws = np.zeros_like(ts)
             t_stop = t0 + frac * dt
-            again = self._direction(ts, ws, torque_sub(ts, t_stop))
-            ts, ws, xs = self._rk4(ts, ws, xs, torque_sub, again, t_stop, (1.0 - frac) * dt)
+            again = sub._direction(ts, ws, torque_sub(ts, t_stop))
+            ts, ws, xs = sub._rk4(ts, ws, xs, torque_sub, again, t_stop, (1.0 - frac) * dt)
             t1, w1, x1 = t1.copy(), w1.copy(), x1.copy()
             t1[stop], w1[stop], x1[stop] = ts, ws, xs
         return t1, w1, x1
@@ -270,7 +322,7 @@ class Plant:
         """s: sgn θ̇ while moving; at rest the way the net torque turns it, or 0 if it sticks (written
         with comparisons only, so it serves floats and arrays alike)."""
         direction = (omega > 0.0) * 1.0 - (omega < 0.0)
-        if self.rolling_resistance == 0.0:
+        if not self._rolling:
             return direction
         net = tau - self.cylinder.potential_torque(theta)
         breaks = abs(net) > self.rolling_resistance * self.mass * self.g
@@ -300,7 +352,7 @@ class Plant:
         w2 = omega * omega
         drive = tau - k_p * sc / h - k_f * sc * w2 / (d * d) - self.viscous * omega
         inertia = i_c + (ma2 * a2s2 + mb2 * b2c2) / d
-        if self.rolling_resistance:
+        if self._rolling:
             k = a2 - b2
             h1 = k * sc / h
             h2 = k * (c * c - s * s) / h - h1 * h1 / h

@@ -1,9 +1,16 @@
-"""N analytic cylinders stepped together in one numpy call: an SB3 VecEnv for fast training.
+"""N analytic cylinders stepped together in one numpy call: a Gymnasium vector env, and SB3's VecEnv
+over it for training.
 
 The same model and rewards as `EllipticCylinderEnv(backend="analytic")` — `Plant.advance` and
 `mjcyl.rewards` take arrays — so one step of n envs costs about what one env costs, instead of n
-Python round trips. Discrete actions only (DQN's). Unlike the env it does not check the contact
-(slip, lift-off), which the default plant never reaches at the speeds training visits.
+Python round trips. Each env may have its own cylinder (plant values drawn at each of its episode
+starts), and a sensor (noise, latency) like `mjcyl.wrappers`, all from the vector env's seeded
+generator. Unlike the env it does not check the contact (slip, lift-off), which the default plant
+never reaches at the speeds training visits.
+
+`AnalyticVectorEnv` is the env's Gymnasium `vector_entry_point`:
+`gym.make_vec("mjcyl/EllipticCylinder-v0", num_envs=N, vectorization_mode="vector_entry_point")`.
+`AnalyticVecEnv` is the same envs as an SB3 VecEnv.
 Optionally, an episode starts anywhere in a region of (θ, ω) instead of at the task's start
 ("exploring starts"): the agent then sees the whole state space from the first step, not only what
 its own ε-greedy play reaches.
@@ -11,17 +18,20 @@ its own ε-greedy play reaches.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from analytic import EllipticCylinder, Plant
 from mjcyl import rewards
-from mjcyl.env import make_plant
+from mjcyl.env import ACTION_TYPES, make_plant
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -39,98 +49,228 @@ class Starts:
     p_task: float = 0.0
 
     def sample(self, rng: np.random.Generator, n: int, cylinder: EllipticCylinder) -> tuple[np.ndarray, np.ndarray]:
-        """n exploring start states (θ, ω)."""
+        """n exploring start states (θ, ω) (`cylinder` one, or a batch of n)."""
         theta = rng.uniform(self.theta_lo, self.theta_hi, n)
         kinetic = np.maximum(self.energy_max - cylinder.potential_energy(theta), 0.0)
         omega_max = np.sqrt(2.0 * kinetic / cylinder.inertia(theta))
         return theta, omega_max * rng.uniform(-1.0, 1.0, n)
 
 
-class AnalyticVecEnv(VecEnv):
-    """`n_envs` copies of the analytic env (task, plant, reward as in EllipticCylinderEnv), with
-    observations [θ, ω, θ_ref] (float32), actions 0/1/2 → −τ_max/0/+τ_max (with a field: 90° behind
-    the magnet, off, 90° ahead), truncation after
-    `episode_steps` (reported as SB3's `TimeLimit.truncated`, so the value bootstraps), starts from
-    `starts` (None: the task's start at rest), and rewards clipped below at `reward_floor`, then
-    multiplied by `reward_scale`."""
+class AnalyticVectorEnv(VectorEnv):
+    """`num_envs` analytic envs in one numpy state (a Gymnasium `VectorEnv`).
+
+    Observations [θ, θ̇, θ_ref] (float32) as the sensor gives them; actions as the env's
+    (`action_type` "discrete": 0/1/2 → −τ_max/0/+τ_max, with a field 90° behind the magnet, off, 90°
+    ahead; "continuous": a torque in N m, saturated at each env's τ_max, or with a field its angle ψ).
+    Rewards as the env's, clipped below at `reward_floor`, then multiplied by `reward_scale`.
+    Truncated after `episode_steps`, never terminated; an ended env starts again in the same step
+    (autoreset "same step": `info["final_obs"]`, masked by `info["_final_obs"]`, is its last
+    observation).
+
+    Each env's episode runs on `plant` (or the env's values by name) with the values in `ranges`
+    ({name: (low, high)}, SI) drawn uniformly at its start; the sensor adds N(0, σ²) noise to θ and θ̇
+    (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
+    first held until then), as the wrappers SensorNoise and Latency do. `info` holds the true
+    theta and omega, tau (N m asked for) and the reward terms, as arrays. Starts: `starts` (None: the
+    task's start at rest).
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012
 
     def __init__(
         self,
-        n_envs: int,
+        num_envs: int,
         task: str = "h2v",
         plant: Plant | None = None,
         reward: str = "normalized",
+        action_type: str = "discrete",
         episode_steps: int = EPISODE_STEPS,
         starts: Starts | None = None,
         reward_scale: float = 1.0,
-        reward_floor: float = -np.inf,
+        reward_floor: float = -math.inf,
+        ranges: dict[str, tuple[float, float]] | None = None,
+        sensor_noise: tuple[float, float] = (0.0, 0.0),
+        latency: int = 0,
+        backend: str = "analytic",
         **parameters,
     ) -> None:
-        spec = get_task(task)
-        self.plant = make_plant(plant, **parameters)
+        if backend != "analytic":
+            raise ValueError(
+                f"the vector entry point steps the analytic backend only, got backend={backend!r}; "
+                "for MuJoCo use gym.make_vec(..., vectorization_mode='sync')"
+            )
+        if not (isinstance(num_envs, int) and num_envs > 0):
+            raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
         if reward not in rewards.REWARDS:
             raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
-        if not (isinstance(n_envs, int) and n_envs > 0):
-            raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
-        self.task, self.theta0, self.theta_ref = task, spec.theta0, spec.theta_ref
-        self.cylinder, self.tau_max = self.plant.cylinder, self.plant.tau_max
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
+        if not (isinstance(latency, int) and latency >= 0):
+            raise ValueError(f"latency must be an int >= 0 (control steps), got {latency!r}")
+        if len(sensor_noise) != 2 or not all(math.isfinite(s) and s >= 0 for s in sensor_noise):
+            raise ValueError(f"sensor_noise must be (sigma_theta, sigma_omega), finite and >= 0, got {sensor_noise!r}")
+        spec = get_task(task)
+        self.base_plant = make_plant(plant, **parameters)
+        self.ranges = _check_ranges(ranges or {}, self.base_plant)
+        self.num_envs, self.task, self.action_type = num_envs, task, action_type
+        self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
         self.reward_fn, self.reward_scale, self.reward_floor = (
             rewards.REWARDS[reward],
             float(reward_scale),
             reward_floor,
         )
         self.episode_steps, self.starts = episode_steps, starts
-        self.render_mode = None
+        self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
+
         big = np.finfo(np.float32).max
-        observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
-        super().__init__(n_envs, observation_space, gym.spaces.Discrete(3))
-        self.theta = np.full(n_envs, self.theta0)
-        self.omega = np.zeros(n_envs)
-        self.actuator = tuple(np.zeros(n_envs) for _ in range(self.plant.actuator_size))
-        self.steps = np.zeros(n_envs, dtype=np.int64)
-        self._rng = np.random.default_rng()
-        self._actions = np.ones(n_envs, dtype=np.int64)
+        self.single_observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
+        if action_type == "discrete":
+            self.single_action_space = gym.spaces.Discrete(3)
+        elif self.base_plant.actuation == "field":
+            self.single_action_space = gym.spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float32)
+        else:
+            tau_max = self.base_plant.tau_max
+            self.single_action_space = gym.spaces.Box(-tau_max, tau_max, shape=(1,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.render_mode = None
 
-    # -- the VecEnv API ----------------------------------------------------------------------
-    def reset(self) -> np.ndarray:
-        if self._seeds[0] is not None:  # VecEnv.seed() stores seeds for the next reset
-            self._rng = np.random.default_rng(self._seeds[0])
-        self._reset_seeds()
+        self.plants = [self.base_plant] * num_envs  # each env's plant this episode
+        self.plant = self.base_plant  # them as one (a Plant.stack batch where they differ)
+        self.theta = np.full(num_envs, self.theta0)
+        self.omega = np.zeros(num_envs)
+        self.actuator = tuple(np.zeros(num_envs) for _ in range(self.base_plant.actuator_size))
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+        self._readings = np.zeros((latency + 1, num_envs, 2))  # the sensor's, oldest first
+
+    # -- the VectorEnv API ---------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"AnalyticVectorEnv.reset takes no options, got {sorted(options)}")
         self._start(np.arange(self.num_envs))
-        return self._observation()
+        return self._observation(), {"theta": self.theta.copy(), "omega": self.omega.copy()}
 
-    def step_async(self, actions: np.ndarray) -> None:
-        actions = np.asarray(actions).reshape(self.num_envs)
-        if not np.all((actions >= 0) & (actions <= 2)):
-            raise ValueError(f"invalid actions {actions!r}: expected 0 (-tau_max), 1 (0) or 2 (+tau_max)")
-        self._actions = actions.astype(np.int64)
-
-    def step_wait(self):
-        level = self._actions - 1
-        tau = level * self.tau_max
-        command = self.plant.discrete_command(level, self.theta)
-        self.theta, self.omega, _, self.actuator = self.plant.advance(
+    def step(self, actions):
+        command, tau = self._command(actions)
+        plant = self.plant
+        self.theta, self.omega, _, self.actuator = plant.advance(
             self.theta, self.omega, 0.0, command, self.actuator, CONTROL_DT, ANALYTIC_SUBSTEPS
         )
         self.steps += 1
-        reward, _ = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
-        reward = np.maximum(reward, self.reward_floor)
+        reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
+        reward = self.reward_scale * np.maximum(reward, self.reward_floor)
+        self._sense(np.arange(self.num_envs), fill=False)
         obs = self._observation()
-        done = self.steps >= self.episode_steps
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        ended = np.flatnonzero(done)
-        for i in ended:  # never terminated: every end is a time limit, so SB3 bootstraps from it
-            infos[i] = {"terminal_observation": obs[i].copy(), "TimeLimit.truncated": True}
+        truncated = self.steps >= self.episode_steps
+        info: dict[str, Any] = {"theta": self.theta.copy(), "omega": self.omega.copy(), "tau": tau, **terms}
+        ended = np.flatnonzero(truncated)
         if ended.size:
+            info["final_obs"], info["_final_obs"] = obs.copy(), truncated.copy()
             self._start(ended)
             obs = self._observation()
-        return obs, (self.reward_scale * reward).astype(np.float32), done, infos
+        return obs, reward.astype(np.float32), np.zeros(self.num_envs, dtype=bool), truncated, info
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _command(self, actions) -> tuple[tuple, np.ndarray]:
+        """The actuator's command for each env, and the torque asked for [N m]: saturation is here."""
+        plant = self.plant
+        if self.action_type == "discrete":
+            actions = np.asarray(actions).reshape(self.num_envs)
+            if not np.all((actions >= 0) & (actions <= 2) & (actions == np.round(actions))):
+                raise ValueError(f"invalid actions {actions!r}: expected 0 (-tau_max), 1 (0) or 2 (+tau_max)")
+            level = actions.astype(np.int64) - 1
+            return plant.discrete_command(level, self.theta), level * plant.tau_max
+        value = np.asarray(actions, dtype=np.float64).reshape(-1)
+        if value.shape != (self.num_envs,) or not np.all(np.isfinite(value)):
+            raise ValueError(f"invalid actions {actions!r}: expected {self.num_envs} finite values")
+        if plant.actuation == "field":
+            psi = np.clip(value, -math.pi, math.pi)
+            return plant.field_toward(psi), plant.tau_max * np.sin(psi - self.theta - plant.magnet_angle)
+        tau = np.clip(value, -plant.tau_max, plant.tau_max)
+        return (tau,), tau
+
+    def _start(self, index: np.ndarray) -> None:
+        rng = self.np_random
+        if self.ranges:
+            drawn = {name: rng.uniform(low, high, index.size) for name, (low, high) in self.ranges.items()}
+            for j, i in enumerate(index):
+                self.plants[i] = self.base_plant.replace(**{name: float(v[j]) for name, v in drawn.items()})
+            self.plant = Plant.stack(self.plants)
+        self.steps[index] = 0
+        self.theta[index], self.omega[index] = self.theta0, 0.0
+        for q in self.actuator:
+            q[index] = 0.0
+        s = self.starts
+        if s is not None:
+            explore = index[rng.random(index.size) >= s.p_task]
+            self.theta[explore], self.omega[explore] = s.sample(rng, explore.size, self.plant.take(explore).cylinder)
+        self._sense(index, fill=True)
+
+    def _sense(self, index: np.ndarray, fill: bool) -> None:
+        """The sensor reads the envs at `index`: fill their history with it (a start), or push it."""
+        reading = np.stack([self.theta[index], self.omega[index]], axis=1)
+        if self.sigma.any():
+            reading += self.np_random.normal(0.0, 1.0, reading.shape) * self.sigma
+        if fill:
+            self._readings[:, index] = reading
+        else:  # every env at once
+            self._readings[:-1] = self._readings[1:]
+            self._readings[-1] = reading
+
+    def _observation(self) -> np.ndarray:
+        seen = self._readings[0]
+        return np.stack([seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)], axis=1).astype(np.float32)
+
+
+def _check_ranges(ranges: dict[str, tuple[float, float]], plant: Plant) -> dict[str, tuple[float, float]]:
+    """Ranges of plant values: known names, finite low ≤ high, and the plant valid at both ends."""
+    valid = set(Plant.names()) - {"actuation"}
+    unknown = set(ranges) - valid
+    if unknown:
+        raise ValueError(f"unknown parameters {sorted(unknown)}; valid: {sorted(valid)}")
+    for name, (low, high) in ranges.items():
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"the range of {name} must be finite with low <= high, got ({low}, {high})")
+    for end in (0, 1):
+        plant.replace(**{name: bounds[end] for name, bounds in ranges.items()})  # raises what is out of range
+    return {name: (float(low), float(high)) for name, (low, high) in ranges.items()}
+
+
+class AnalyticVecEnv(VecEnv):
+    """`AnalyticVectorEnv` as an SB3 VecEnv, for training: the same arguments (`n_envs` envs), SB3's
+    contract (an ended env's last observation in `terminal_observation`, and `TimeLimit.truncated`,
+    so the value bootstraps from it), and `seed()` before `reset()`."""
+
+    def __init__(self, n_envs: int, task: str = "h2v", plant: Plant | None = None, **kwargs) -> None:
+        if not (isinstance(n_envs, int) and n_envs > 0):
+            raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
+        self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)
+        super().__init__(n_envs, self.env.single_observation_space, self.env.single_action_space)
+        self.render_mode = None
+        self._actions = None
+
+    def reset(self) -> np.ndarray:
+        obs, _ = self.env.reset(seed=self._seeds[0])  # VecEnv.seed() stores seeds for the next reset
+        self._reset_seeds()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        obs, reward, terminated, truncated, info = self.env.step(self._actions)
+        done = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(done):  # never terminated: every end is a time limit, so SB3 bootstraps
+            infos[i] = {"terminal_observation": info["final_obs"][i], "TimeLimit.truncated": bool(truncated[i])}
+        return obs, reward, done, infos
 
     def close(self) -> None:
-        pass
+        self.env.close()
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+        return [getattr(self.env, attr_name) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         """Attributes are shared by all envs (one numpy state): set for all of them, or refuse."""
@@ -138,7 +278,7 @@ class AnalyticVecEnv(VecEnv):
             raise NotImplementedError(
                 f"AnalyticVecEnv's {attr_name!r} is shared by all its envs; set it with indices=None"
             )
-        setattr(self, attr_name, value)
+        setattr(self.env, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
         raise NotImplementedError("AnalyticVecEnv steps its envs together; it has no per-env methods")
@@ -148,18 +288,3 @@ class AnalyticVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None for _ in range(self.num_envs)]
-
-    # -- helpers -----------------------------------------------------------------------------
-    def _start(self, index: np.ndarray) -> None:
-        self.steps[index] = 0
-        self.theta[index], self.omega[index] = self.theta0, 0.0
-        for q in self.actuator:
-            q[index] = 0.0
-        s = self.starts
-        if s is None:
-            return
-        explore = index[self._rng.random(index.size) >= s.p_task]
-        self.theta[explore], self.omega[explore] = s.sample(self._rng, explore.size, self.cylinder)
-
-    def _observation(self) -> np.ndarray:
-        return np.stack([self.theta, self.omega, np.full(self.num_envs, self.theta_ref)], axis=1).astype(np.float32)

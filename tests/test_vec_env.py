@@ -1,14 +1,17 @@
-"""AnalyticVecEnv: the same transitions as the env's analytic backend, SB3's time-limit contract, starts."""
+"""AnalyticVectorEnv / AnalyticVecEnv: the same transitions as the env's analytic backend (per-env
+cylinders, both action types), the sensor's noise and latency, SB3's time-limit contract, starts, make_vec."""
 
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from analytic import EllipticCylinder
+from mjcyl import ENV_ID
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.tasks import TASKS
-from mjcyl.vec_env import AnalyticVecEnv, Starts
+from mjcyl.vec_env import AnalyticVecEnv, AnalyticVectorEnv, Starts
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))
@@ -73,3 +76,101 @@ def test_bad_input_raises():
         venv.set_attr("reward_scale", 0.5, indices=[0])
     venv.set_attr("reward_scale", 0.5)
     assert venv.get_attr("reward_scale") == [0.5, 0.5]
+
+
+LAB_RANGES = {"mass": (0.015, 0.025), "a": (0.028, 0.036), "tau_max": (0.8e-3, 1.2e-3), "viscous": (0.0, 3e-5)}
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [{}, {"rolling_resistance": (0.0, 2e-4), "actuator_lag": (0.0, 0.02)}, {"magnet_angle": (-0.5, 0.5)}],
+    ids=["lab", "rolling+lag", "field"],
+)
+def test_each_env_steps_like_an_env_built_for_its_drawn_cylinder(extra):
+    """Per-env plants: env i of the vector, with the values it drew, against a single env made with them."""
+    field = "magnet_angle" in extra
+    ranges = {**LAB_RANGES, **extra}
+    venv = AnalyticVectorEnv(6, "h2v", ranges=ranges, episode_steps=400, actuation="field" if field else "torque")
+    venv.reset(seed=5)
+    plants = list(venv.plants)
+    assert len({p.mass for p in plants}) == 6  # drawn, one each
+    for name, (low, high) in ranges.items():
+        assert all(low <= getattr(p, name) <= high for p in plants)
+    envs = [EllipticCylinderEnv(task="h2v", backend="analytic", plant=p) for p in plants]
+    for env in envs:
+        env.reset()
+    actions = np.random.default_rng(2).integers(0, 3, size=(150, 6))
+    worst = 0.0
+    for step in actions:
+        _, _, _, _, info = venv.step(step)
+        single = [env.step(int(a))[4] for env, a in zip(envs, step, strict=True)]
+        truth = np.array([[i["theta"], i["omega"]] for i in single])
+        worst = max(worst, np.abs(np.stack([info["theta"], info["omega"]], axis=1) - truth).max())
+    assert worst < 1e-10, worst
+
+
+def test_sensor_noise_is_seeded_and_has_its_sigma_latency_shifts_by_k_steps():
+    sigma, k = (2e-3, 0.05), 3
+    actions = np.random.default_rng(0).integers(0, 3, size=(300, 64))
+
+    def run(seed, **sensor):
+        venv = AnalyticVectorEnv(64, "v2v", **sensor)
+        obs, info = venv.reset(seed=seed)
+        seen, true = [obs[:, :2]], [np.stack([info["theta"], info["omega"]], axis=1)]
+        for step in actions:
+            obs, _, _, _, info = venv.step(step)
+            seen.append(obs[:, :2])
+            true.append(np.stack([info["theta"], info["omega"]], axis=1))
+        return np.array(seen, dtype=float), np.array(true)
+
+    seen, true = run(1, sensor_noise=sigma)
+    again, _ = run(1, sensor_noise=sigma)
+    other, _ = run(2, sensor_noise=sigma)
+    np.testing.assert_array_equal(seen, again)
+    assert not np.array_equal(seen, other)
+    error = seen - true
+    for j in (0, 1):
+        assert abs(error[..., j].std() / sigma[j] - 1) < 0.03 and abs(error[..., j].mean()) < 0.03 * sigma[j]
+    late, true = run(1, latency=k)
+    np.testing.assert_array_equal(late[k:], true[:-k].astype(np.float32))  # exactly k steps old
+    np.testing.assert_array_equal(late[:k], np.broadcast_to(true[0].astype(np.float32), late[:k].shape))
+
+
+@pytest.mark.parametrize("actuation", ["torque", "field"])
+def test_continuous_actions_step_like_the_env(actuation):
+    venv = AnalyticVectorEnv(3, "h2v", action_type="continuous", actuation=actuation, actuator_lag=0.005)
+    venv.reset(seed=0)
+    envs = [
+        EllipticCylinderEnv(
+            task="h2v", backend="analytic", action_type="continuous", actuation=actuation, actuator_lag=0.005
+        )
+        for _ in range(3)
+    ]
+    for env in envs:
+        env.reset()
+    high = venv.single_action_space.high[0]
+    actions = np.random.default_rng(3).uniform(-1.3 * high, 1.3 * high, size=(100, 3, 1))  # some saturate
+    for step in actions:
+        _, rewards, _, _, info = venv.step(step)
+        single = [env.step(a.astype(np.float32)) for env, a in zip(envs, step, strict=True)]
+        np.testing.assert_allclose(info["theta"], [s[4]["theta"] for s in single], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(rewards, [s[1] for s in single], rtol=1e-5, atol=1e-6)
+
+
+def test_make_vec_returns_it_and_same_step_autoreset():
+    venv = gym.make_vec(ENV_ID, num_envs=5, vectorization_mode="vector_entry_point", task="h2h", episode_steps=4)
+    assert isinstance(venv, AnalyticVectorEnv) and venv.num_envs == 5
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (5, 3) and venv.observation_space.contains(obs)
+    for _ in range(3):
+        *_, truncated, info = venv.step(np.full(5, 2))
+        assert not truncated.any() and "final_obs" not in info
+    obs, _, terminated, truncated, info = venv.step(np.full(5, 2))
+    assert truncated.all() and not terminated.any() and info["_final_obs"].all()
+    assert np.all(info["final_obs"][:, 0] > 0) and np.all(obs[:, :2] == 0)  # the last state, then the start
+    with pytest.raises(ValueError, match="analytic backend only"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="mujoco")
+    with pytest.raises(ValueError, match="unknown parameters"):
+        AnalyticVectorEnv(2, ranges={"colour": (0, 1)})
+    with pytest.raises(ValueError, match="mass must be"):
+        AnalyticVectorEnv(2, ranges={"mass": (-0.01, 0.02)})
