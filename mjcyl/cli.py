@@ -173,6 +173,34 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if counts["failed"] else 0
 
 
+def _robustness(args: argparse.Namespace) -> int:
+    import json
+
+    from mjcyl.files import write_atomic
+    from mjcyl.robustness import SWEEPS, robustness, table
+
+    out = _folder(args, args.out)
+    summary = robustness(
+        args.controller,
+        args.task,
+        args.backend,
+        out,
+        policy=args.policy,
+        predict=args.predict,
+        lab_size=args.lab_size,
+        sweeps={axis: SWEEPS[axis] for axis in args.axes},
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    name = f"{args.controller}-{args.task}-{args.backend}{'-' + Path(str(args.policy)).stem if args.policy else ''}"
+    path = write_atomic(out / f"{name}.json", lambda f: f.write(json.dumps(summary, indent=1).encode()))
+    print(json.dumps(summary) if args.json else table(summary))
+    print(f"wrote {path.resolve()}", file=sys.stderr)
+    return 0
+
+
 def _folder(args: argparse.Namespace, path) -> Path:
     """The output folder, checked (and made, with its missing parents) before any work."""
     from mjcyl.files import output_folder
@@ -288,7 +316,8 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
     parser.add_argument(
         "--policy",
         metavar="ZIP",
-        help="--controller dqn: a stable-baselines3 DQN policy .zip (default: the shipped one), read as plain "
+        help="--controller dqn: 'robust' (the shipped robust DQN) or a stable-baselines3 DQN policy .zip "
+        "(default: the shipped one), read as plain "
         "data (weights and JSON): nothing in it runs",
     )
     parser.add_argument(
@@ -377,6 +406,7 @@ EXECUTORS = ("local", "ray")  # mjcyl.study.EXECUTORS
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from mjcyl.robustness import SWEEPS
     from mjcyl.tasks import TASKS
 
     parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)
@@ -454,6 +484,56 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
     rp.add_argument("--out", default="reproduce", metavar="DIR", help=f"results folder (default reproduce/; {CREATES})")
 
+    rb = sub.add_parser(
+        "robustness",
+        help="a controller designed for the nominal cylinder against other cylinders, sensors and lags",
+        description="Play a controller designed for the nominal cylinder (every model-based part of it nominal) "
+        "against one-axis sweeps (mass, a, tau_max, viscous, rolling resistance, sensor noise, latency, actuator "
+        "lag) and the lab set (100 drawn cylinders with the lab's sensor and lag): success, ISE, settling and the "
+        "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
+        "a rerun skips them.",
+    )
+    rb.add_argument("--controller", required=True, choices=["dqn", "su", "dp"], help=CONTROLLER_HELP)
+    rb.add_argument(
+        "--policy",
+        help="--controller dqn: 'robust' (the shipped robust DQN), or a policy .zip (default: the shipped DQN)",
+    )
+    rb.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
+    rb.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
+    rb.add_argument(
+        "--predict",
+        action="store_true",
+        help="carry each late reading to now through the nominal model (a Smith predictor) before the controller",
+    )
+    rb.add_argument(
+        "--lab-size",
+        type=int,
+        choices=range(101),
+        default=100,
+        metavar="N",
+        help="play the first N of the lab set's 100 cylinders (default all; 0: the sweeps only)",
+    )
+    rb.add_argument(
+        "--axes",
+        nargs="+",
+        choices=list(SWEEPS),
+        default=list(SWEEPS),
+        metavar="AXIS",
+        help=f"the sweeps to run (default all: {', '.join(SWEEPS)})",
+    )
+    rb.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    rb.add_argument(
+        "--out", default="robustness", metavar="DIR", help=f"results folder (default robustness/; {CREATES})"
+    )
+    rb.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help=f"cases at once (default: the CPUs, {os.cpu_count() or 1} here)",
+    )
+    rb.add_argument("--executor", default="local", choices=EXECUTORS, help="local (default): a process pool; or ray")
+    rb.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
+
     tr = sub.add_parser(
         "train",
         help="train a DQN on a task (stable-baselines3)",
@@ -498,7 +578,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--policy is for --controller dqn")
     if getattr(args, "trust_policy", False) and not args.policy:
         parser.error("--trust-policy is for a --policy file")
-    commands = {"demo": _demo, "evaluate": _evaluate, "render": _render, "reproduce": _reproduce, "train": _train}
+    commands = {
+        "demo": _demo,
+        "evaluate": _evaluate,
+        "render": _render,
+        "reproduce": _reproduce,
+        "robustness": _robustness,
+        "train": _train,
+    }
     try:
         return commands[args.command](args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:

@@ -30,7 +30,7 @@ def make_controller(
     if name == "dp":
         solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=progress)
         return DPController(solution, env.plant)
-    path = policy if policy is not None else shipped_policy(env.task)
+    path = shipped_policy(env.task, policy) if policy in (None, "robust") else policy  # "robust": the shipped one
     return load_policy(path, env.task, env.theta_ref, trust=trust_policy)
 
 

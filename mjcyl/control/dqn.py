@@ -21,12 +21,19 @@ from mjcyl.control.policy_file import read_policy
 INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_steps": 1, "buffer_size": 1}
 
 
-def shipped_policy(task: str) -> Path:
-    """The policy shipped in the package for `task` (mjcyl/policies/<task>.zip)."""
-    path = Path(str(resources.files("mjcyl") / "policies" / f"{task}.zip"))
+SHIPPED = (None, "robust")  # mjcyl/policies/<task>.zip (the ideal plant's), <task>-robust.zip (the lab's)
+
+
+def shipped_policy(task: str, variant: str | None = None) -> Path:
+    """The policy shipped in the package for `task`: mjcyl/policies/<task>.zip, trained on the ideal
+    plant, or with variant "robust" <task>-robust.zip, trained under the lab set's randomization."""
+    if variant not in SHIPPED:
+        raise ValueError(f"unknown shipped policy {variant!r}; valid: 'robust' or none")
+    name = f"{task}.zip" if variant is None else f"{task}-{variant}.zip"
+    path = Path(str(resources.files("mjcyl") / "policies" / name))
     if not path.is_file():
         raise FileNotFoundError(
-            f"no DQN policy is shipped for task {task!r}; pass --policy PATH "
+            f"no {variant + ' ' if variant else ''}DQN policy is shipped for task {task!r}; pass --policy PATH "
             "(a stable-baselines3 DQN .zip, e.g. from `mjcyl train`)"
         )
     return path

@@ -90,7 +90,8 @@ def store_cell(out: Path, result: dict) -> Path:
         for backend, traj in result["trajectories"].items()
         for name, values in traj.items()
     }
-    write_atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
+    if arrays:
+        write_atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
     if "policy_zip" in result:
         write_atomic(path.with_suffix(".zip"), lambda f: f.write(result["policy_zip"]))
     record = {k: v for k, v in result.items() if k not in ("trajectories", "policy_zip")}
@@ -105,9 +106,11 @@ def trajectory(record: dict, backend: str):
     return Trajectory(**arrays, theta_ref=metrics["theta_ref"], theta0=metrics["theta0"], diverged=metrics["diverged"])
 
 
-def load_cell(path: Path) -> dict:
-    """A stored cell: its JSON, with `trajectories` read back from the .npz beside it."""
+def load_cell(path: Path, trajectories: bool = True) -> dict:
+    """A stored cell: its JSON, with `trajectories` read back from the .npz beside it (if asked)."""
     record = json.loads(Path(path).read_text())
+    if not trajectories:
+        return record
     with np.load(Path(path).with_suffix(".npz"), allow_pickle=False) as data:  # a study may come from elsewhere
         record["trajectories"] = {
             backend: {name: data[f"{backend}_{name}"] for name in TRAJECTORY_FIELDS}

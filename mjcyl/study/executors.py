@@ -31,6 +31,7 @@ def run_cells(
     address: str | None = None,
     progress: bool = True,
     work: Callable[[Cell], dict] = run_cell,
+    desc: str = "reproduce",
 ) -> dict:
     """Run the cells not yet stored in `out`; returns how many ran and were skipped, and the
     failures (one line each: the other cells go on)."""
@@ -41,7 +42,7 @@ def run_cells(
     if executor == "local" and address is not None:
         raise ValueError("--address is for --executor ray")
     todo = [cell for cell in cells if not is_done(out, cell)]
-    todo.sort(key=_cost, reverse=True)  # long cells first: the pool ends with short ones
+    todo.sort(key=lambda cell: cell.cost, reverse=True)  # long cells first: the pool ends with short ones
     counts: dict = {"run": len(todo), "skipped": len(cells) - len(todo), "failed": []}
     if not todo:
         return counts
@@ -51,7 +52,7 @@ def run_cells(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(cells), initial=counts["skipped"], unit="cell", desc="reproduce")
+        bar = tqdm(total=len(cells), initial=counts["skipped"], unit="cell", desc=desc)
     try:
         for cell, result in run(todo, workers, address, work):
             if isinstance(result, BaseException):  # reported, not stored: a rerun tries it again
@@ -124,10 +125,3 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
         if os.getppid() == 1:  # the driver died before prctl
             os._exit(1)
-
-
-def _cost(cell: Cell) -> float:
-    """A rough ordering: DQN on MuJoCo, DQN, DP, SU."""
-    if cell.method == "dqn":
-        return 3.0 if cell.train_backend == "mujoco" else 2.0
-    return 1.0 if cell.method == "dp" else 0.0

@@ -58,6 +58,13 @@ class Cell:
         return "-".join(parts)
 
     @property
+    def cost(self) -> float:
+        """A rough ordering of the work: DQN on MuJoCo, DQN, DP, SU."""
+        if self.method == "dqn":
+            return 3.0 if self.train_backend == "mujoco" else 2.0
+        return 1.0 if self.method == "dp" else 0.0
+
+    @property
     def cylinder(self) -> dict:
         return {"mass": self.mass, "a": self.a, "b": self.b}
 

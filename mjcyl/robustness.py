@@ -1,0 +1,341 @@
+"""`mjcyl robustness`: a controller designed for the nominal cylinder, played against cylinders and
+sensors it was not designed for.
+
+Every model-based part of the controller — SU's energy target and LQR, the DP's table, a policy's
+input scaling, the predictor's model — is built for `NOMINAL`, the paper's ideal cylinder; only the
+env is the true plant. Each case is one 2048-step episode, scored on the true θ:
+
+- success: |θ − θ_ref| ≤ 0.02 rad from some time ≤ 3 s to the end of the 2048 steps;
+- ISE and settling time (mjcyl.metrics);
+- the oracle's ISE: the DP solved for that case's cylinder — its mass, axes, τ_max and losses —
+  with full state, no noise and no actuator lag, played on the same backend. What keeps ~500
+  oracles affordable, and what it costs in accuracy, measured:
+  - no lag: a lag-free table solves in ~11 s, one with lag in ~200 s; at 5 ms the DP that knows the
+    lag scores 1-3 % above the lag-free one (docs/realism-table.md), so the oracle is a floor;
+  - ORACLE_GRID 401 x 201 instead of the DP's default 801 x 401: 2.2 s a solve instead of 10 s;
+    its ISE is 3.2 % above the fine grid's on the nominal h2v and within 0.3 % on the other
+    tasks and on a lab cylinder (18 g, 31 mm, 1.1 mN m, both losses) on all four.
+  The two err in opposite directions; ratios to the oracle carry a few per cent of uncertainty.
+
+Cases run on the study's executors (a local pool or Ray) and are stored as they finish, one JSON
+per case in DIR/cells/: a rerun skips what is there, and cases that several controllers share
+(the oracles) run once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from analytic import Plant
+from mjcyl.metrics import SETTLE_BAND
+from mjcyl.tasks import TASKS
+
+NOMINAL = Plant()  # what every controller is designed for
+SUCCESS_BY = 3.0  # s: a success has settled within SETTLE_BAND by then, and stays to the end
+ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: see the module doc for what it costs
+SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the lab's ratio, 0.05 rad/s at 2 mrad
+CONTROLLERS = ("su", "dp", "dqn")
+
+# One axis at a time, the others nominal, perfect sensing but on the sensor axes.
+SWEEPS: dict[str, tuple[float, ...]] = {
+    "mass": (0.015, 0.0175, 0.020, 0.0225, 0.025),  # kg: ±25 %
+    "a": (0.028, 0.030, 0.032, 0.034, 0.036),  # m
+    "tau_max": (0.8e-3, 0.9e-3, 1.0e-3, 1.1e-3, 1.2e-3),  # N m: ±20 %
+    "viscous": (0.0, 1e-5, 2e-5, 3e-5),  # N m s/rad
+    "rolling_resistance": (0.0, 1e-4, 2e-4, 3e-4, 4e-4, 5e-4),  # m
+    "sigma_theta": (0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3),  # rad (σω = 25 σθ)
+    "latency": (0, 1, 2, 3),  # control steps of 10 ms
+    "actuator_lag": (0.0, 0.005, 0.01, 0.015, 0.02),  # s
+}
+UNITS = {
+    "mass": "kg",
+    "a": "m",
+    "tau_max": "N m",
+    "viscous": "N m s/rad",
+    "rolling_resistance": "m",
+    "sigma_theta": "rad",
+    "latency": "steps",
+    "actuator_lag": "s",
+}
+
+
+@dataclass(frozen=True)
+class LabSet:
+    """The lab set: `n` cylinders drawn once (uniformly, from `seed`), each with the lab's sensor
+    (noise σθ, σω; `latency` control steps) and actuator lag."""
+
+    n: int = 100
+    seed: int = 16
+    ranges: tuple[tuple[str, float, float], ...] = (
+        ("mass", 0.015, 0.025),
+        ("a", 0.028, 0.036),
+        ("tau_max", 0.8e-3, 1.2e-3),
+        ("viscous", 0.0, 3e-5),
+        ("rolling_resistance", 0.0, 2e-4),
+    )
+    sensor_noise: tuple[float, float] = (2e-3, 0.05)
+    latency: int = 1
+    actuator_lag: float = 0.005
+
+    def cylinders(self) -> list[dict[str, float]]:
+        """The n cylinders' plant values (the same every time: the draw is seeded)."""
+        rng = np.random.default_rng(self.seed)
+        drawn = {name: rng.uniform(low, high, self.n) for name, low, high in self.ranges}
+        return [{name: float(values[i]) for name, values in drawn.items()} for i in range(self.n)]
+
+    def range_dict(self) -> dict[str, tuple[float, float]]:
+        """{name: (low, high)}, as AnalyticVecEnv and RandomPlant take them, the actuator lag included."""
+        return {name: (low, high) for name, low, high in self.ranges} | {
+            "actuator_lag": (self.actuator_lag, self.actuator_lag)
+        }
+
+
+LAB = LabSet()
+
+
+@dataclass(frozen=True)
+class Case:
+    """One episode: `controller` ("su" | "dp" | "dqn", or "oracle") on `task` and `backend`, the true
+    plant NOMINAL with `plant` (name, value) pairs replaced, the sensor's noise and latency. A DQN
+    plays `policy` (a file; None: the shipped one) and its sha256; `predict` carries a late reading
+    to now through the nominal model (a Smith predictor)."""
+
+    controller: str
+    task: str
+    backend: str
+    plant: tuple[tuple[str, float], ...] = ()
+    sigma_theta: float = 0.0
+    sigma_omega: float = 0.0
+    latency: int = 0
+    policy: str | None = None
+    policy_sha256: str | None = None
+    predict: bool = False
+    seed: int = 0
+
+    @property
+    def key(self) -> str:
+        """File-name safe and unique per case: the controller, task and backend, then a digest."""
+        what = dataclasses.asdict(self) | ({"grid": ORACLE_GRID} if self.controller == "oracle" else {})
+        digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+        return f"{self.controller}-{self.task}-{self.backend}-{digest}"
+
+    @property
+    def cost(self) -> float:
+        """For ordering the work: the oracles (a DP solve each) first."""
+        return 1.0 if self.controller == "oracle" else 0.0
+
+    def true_plant(self) -> Plant:
+        return NOMINAL.replace(**dict(self.plant))
+
+    def oracle(self) -> Case:
+        """The oracle's case for this one's cylinder: no noise, no latency, no actuator lag."""
+        plant = tuple((name, value) for name, value in self.plant if name != "actuator_lag")
+        return Case("oracle", self.task, self.backend, plant)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def oracle_plant(case: Case) -> Plant:
+    return case.true_plant().replace(actuator_lag=0.0)
+
+
+def run_case(case: Case) -> dict:
+    """Play the case's episode and score it (runs in a worker: imports here)."""
+    import torch
+
+    from mjcyl.control import NATIVE_ACTION_TYPE, DPController, make_controller
+    from mjcyl.control.dp import cached_solve
+    from mjcyl.control.estimator import Estimated, torque_of
+    from mjcyl.env import EllipticCylinderEnv
+    from mjcyl.rollout import rollout
+    from mjcyl.wrappers import Latency, SensorNoise
+
+    torch.set_num_threads(1)
+    if case.controller == "oracle":
+        plant = oracle_plant(case)
+        env = EllipticCylinderEnv(task=case.task, backend=case.backend, plant=plant)
+        solution = cached_solve(plant, env.theta0, env.theta_ref, shape=ORACLE_GRID, progress=False)
+        controller = DPController(solution, plant)
+        traj = rollout(env, controller)
+    else:
+        action_type = NATIVE_ACTION_TYPE.get(case.controller, "discrete")
+        design = EllipticCylinderEnv(task=case.task, backend="analytic", plant=NOMINAL, action_type=action_type)
+        controller = make_controller(case.controller, design, policy=case.policy, progress=False)
+        if case.predict and case.latency:
+            controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
+        env = EllipticCylinderEnv(
+            task=case.task, backend=case.backend, plant=case.true_plant(), action_type=action_type
+        )
+        sensed = env
+        if case.sigma_theta or case.sigma_omega:
+            sensed = SensorNoise(sensed, case.sigma_theta, case.sigma_omega)
+        if case.latency:
+            sensed = Latency(sensed, case.latency)
+        traj = rollout(sensed, controller, seed=case.seed)
+    metrics = traj.metrics()
+    whole = len(traj.theta) == env.episode_steps + 1 and not traj.diverged and traj.broke is None
+    settled = metrics["settling_time"]
+    return {
+        "key": case.key,
+        "cell": case.to_dict(),
+        "success": bool(whole and settled is not None and settled <= SUCCESS_BY),
+        "ise": metrics["ise"],
+        "settling_time": settled,
+        "error_band": metrics["error_band"],
+        "steps": len(traj.tau),
+        "broke": traj.broke,
+        "diverged": traj.diverged,
+        "trajectories": {},
+    }
+
+
+def policy_digest(path: str | Path | None) -> str | None:
+    return None if path is None else hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def sweep_case(controller: str, task: str, backend: str, axis: str, value: float, **common) -> Case:
+    """The case of one sweep point: the axis at `value`, everything else nominal."""
+    if axis == "sigma_theta":
+        return Case(controller, task, backend, sigma_theta=value, sigma_omega=SIGMA_OMEGA_PER_THETA * value, **common)
+    if axis == "latency":
+        return Case(controller, task, backend, latency=int(value), **common)
+    plant = ((axis, float(value)),) if value != getattr(NOMINAL, axis) else ()  # nominal: the same case as others
+    return Case(controller, task, backend, plant=plant, **common)
+
+
+def lab_cases(controller: str, task: str, backend: str, lab: LabSet = LAB, **common) -> list[Case]:
+    sigma_theta, sigma_omega = lab.sensor_noise
+    return [
+        Case(
+            controller,
+            task,
+            backend,
+            plant=(*sorted(values.items()), ("actuator_lag", lab.actuator_lag)),
+            sigma_theta=sigma_theta,
+            sigma_omega=sigma_omega,
+            latency=lab.latency,
+            seed=i,
+            **common,
+        )
+        for i, values in enumerate(lab.cylinders())
+    ]
+
+
+def robustness(
+    controller: str,
+    task: str,
+    backend: str,
+    out: Path,
+    policy: str | Path | None = None,
+    predict: bool = False,
+    lab: LabSet = LAB,
+    lab_size: int | None = None,
+    sweeps: dict[str, tuple[float, ...]] | None = None,
+    executor: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict:
+    """Run (or read back from `out`) every case of the study for one controller, task and backend,
+    and return the summary: each sweep point and the lab set's rates (see module doc). `lab_size`
+    plays the first that many of the lab set's cylinders (default all); `sweeps` replaces SWEEPS."""
+    from mjcyl.study.cells import load_cell
+    from mjcyl.study.executors import run_cells
+
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; valid: {list(CONTROLLERS)}")
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
+    if policy is not None and controller != "dqn":
+        raise ValueError("--policy is for --controller dqn")
+    if policy == "robust":
+        from mjcyl.control.dqn import shipped_policy
+
+        policy = shipped_policy(task, "robust")
+    if policy is not None and not Path(policy).is_file():
+        raise FileNotFoundError(f"policy file {str(policy)!r} not found")
+    sweeps = SWEEPS if sweeps is None else sweeps
+    common = {"policy": None if policy is None else str(policy), "policy_sha256": policy_digest(policy)}
+    common["predict"] = predict
+    points = [
+        (axis, value, sweep_case(controller, task, backend, axis, value, **common))
+        for axis, values in sweeps.items()
+        for value in values
+    ]
+    lab_run = lab_cases(controller, task, backend, lab, **common)[:lab_size]
+    played = [case for *_, case in points] + lab_run
+    cases = list({c.key: c for c in [*played, *(c.oracle() for c in played)]}.values())
+    counts = run_cells(cases, Path(out), executor, workers, address, progress, work=run_case, desc="robustness")
+    if counts["failed"]:
+        raise RuntimeError("cases failed (a rerun retries them):\n  " + "\n  ".join(counts["failed"]))
+    results = {c.key: load_cell(Path(out) / "cells" / f"{c.key}.json", trajectories=False) for c in cases}
+
+    def scored(case: Case) -> dict:
+        r, oracle = results[case.key], results[case.oracle().key]
+        return {
+            "success": r["success"],
+            "ise": r["ise"],
+            "settling_time": r["settling_time"],
+            "oracle_ise": oracle["ise"],
+        }
+
+    summary: dict = {
+        "controller": controller,
+        "policy": common["policy"],
+        "predict": predict,
+        "task": task,
+        "backend": backend,
+        "nominal": {k: v for k, v in NOMINAL.to_dict().items() if k != "g"},
+        "success": f"|theta - theta_ref| <= {SETTLE_BAND} rad from some time <= {SUCCESS_BY} s to the end",
+        "oracle": f"the DP ({ORACLE_GRID[0]} x {ORACLE_GRID[1]}) solved for the case's cylinder without its "
+        "actuator lag; full state, no noise",
+        "sweeps": [{"axis": axis, "value": value, **scored(case)} for axis, value, case in points],
+    }
+    if lab_run:
+        rows = [scored(case) for case in lab_run]
+        ratio = np.array([row["ise"] / row["oracle_ise"] for row in rows])
+        summary["lab_set"] = {
+            "n": len(lab_run),
+            "seed": lab.seed,
+            "ranges": {name: [low, high] for name, low, high in lab.ranges},
+            "sensor_noise": list(lab.sensor_noise),
+            "latency": lab.latency,
+            "actuator_lag": lab.actuator_lag,
+            "success_rate": float(np.mean([row["success"] for row in rows])),
+            "ise_ratio_median": float(np.median(ratio)),
+            "ise_ratio_p90": float(np.percentile(ratio, 90)),
+            "failed": [i for i, row in enumerate(rows) if not row["success"]],
+        }
+    return summary
+
+
+def table(summary: dict) -> str:
+    """The summary as a readable table."""
+    name = summary["controller"].upper() + (f" ({summary['policy']})" if summary.get("policy") else "")
+    lines = [
+        f"{name} designed for the nominal cylinder, on {summary['task']} ({summary['backend']})"
+        + (", late readings carried to now by the nominal model" if summary.get("predict") else ""),
+        f"  success: {summary['success']}; oracle: {summary['oracle']}",
+        f"  {'axis':<19}{'value':>10}  {'success':>7}{'ISE':>10}{'x oracle':>10}{'settling [s]':>14}",
+    ]
+    for row in summary["sweeps"]:
+        settling = "never" if row["settling_time"] is None else f"{row['settling_time']:.2f}"
+        lines.append(
+            f"  {row['axis']:<19}{row['value']:>10.4g}  {'yes' if row['success'] else 'NO':>7}"
+            f"{row['ise']:>10.4g}{row['ise'] / row['oracle_ise']:>10.2f}{settling:>14}"
+        )
+    lab = summary.get("lab_set")
+    if lab:
+        lines.append(
+            f"  lab set ({lab['n']} cylinders, noise {lab['sensor_noise'][0]:g} rad / {lab['sensor_noise'][1]:g} rad/s,"
+            f" latency {lab['latency']} step, lag {lab['actuator_lag'] * 1e3:g} ms): success {lab['success_rate']:.0%},"
+            f" ISE / oracle median {lab['ise_ratio_median']:.2f}, p90 {lab['ise_ratio_p90']:.2f}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,95 @@
+"""mjcyl robustness: the lab set, nominal design against a true plant, the oracle as a floor, the
+summary and its resumable store, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from analytic import Plant
+from mjcyl.cli import main
+from mjcyl.control import Quantized, SwingUpLQR
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.robustness import LAB, NOMINAL, Case, lab_cases, run_case, sweep_case
+from mjcyl.rollout import rollout
+from mjcyl.study.cells import load_runs
+from mjcyl.wrappers import Latency, SensorNoise
+
+
+def test_the_lab_set_is_drawn_once_within_its_ranges():
+    cylinders = LAB.cylinders()
+    assert cylinders == LAB.cylinders() and len(cylinders) == 100
+    for name, low, high in LAB.ranges:
+        values = np.array([c[name] for c in cylinders])
+        assert values.min() >= low and values.max() <= high
+        assert len(set(values)) == 100 and values.max() - values.min() > 0.8 * (high - low)  # spread, not clumped
+    case = lab_cases("su", "h2v", "analytic")[7]
+    assert dict(case.plant) == {**cylinders[7], "actuator_lag": 0.005}
+    assert (case.sigma_theta, case.sigma_omega, case.latency) == (0.002, 0.05, 1)
+    oracle = case.oracle()
+    assert "actuator_lag" not in dict(oracle.plant) and oracle.latency == 0 and oracle.sigma_theta == 0
+
+
+def test_a_case_plays_the_controller_designed_for_the_nominal_cylinder_on_the_true_one():
+    """SU built for the nominal 20 g cylinder, in an env of a 25 g one with the lab's sensor: the case is
+    that episode, and not the one of SU designed for 25 g. (With viscous 2e-5 added it would stall
+    below the top: its energy target knows no losses.)"""
+    true = NOMINAL.replace(mass=0.025)
+    case = Case(
+        "su", "h2h", "analytic", plant=(("mass", 0.025),), sigma_theta=2e-3, sigma_omega=0.05, latency=1, seed=3
+    )
+    result = run_case(case)
+
+    def episode(design: Plant) -> float:
+        env = EllipticCylinderEnv(task="h2h", backend="analytic", plant=true, action_type="continuous")
+        controller = SwingUpLQR(design, env.theta_ref, field_angle=True)
+        return rollout(Latency(SensorNoise(env, 2e-3, 0.05), 1), controller, seed=3).metrics()["ise"]
+
+    assert result["ise"] == episode(NOMINAL)
+    assert result["ise"] != episode(true)
+    assert result["success"] is True and result["settling_time"] <= 3.0
+
+
+def test_failing_to_hold_is_no_success_and_the_oracle_is_a_floor():
+    """Three steps of latency: SU's hold on v2h chatters out of the band (its ISE barely moves, which
+    is why ISE alone is no verdict); the oracle for the nominal cylinder is the DP's, below both."""
+    late = run_case(sweep_case("su", "v2h", "analytic", "latency", 3))
+    on_time = run_case(sweep_case("su", "v2h", "analytic", "latency", 0))
+    oracle = run_case(sweep_case("su", "v2h", "analytic", "latency", 3).oracle())
+    assert on_time["success"] and not late["success"]
+    assert late["ise"] < 1.1 * on_time["ise"]
+    assert oracle["ise"] < on_time["ise"] < late["ise"]
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="discrete")
+    su_levels = rollout(env, Quantized(SwingUpLQR(NOMINAL, env.theta_ref), env.tau_max)).metrics()["ise"]
+    assert oracle["ise"] < su_levels  # the optimum over the same three torques
+
+
+def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
+    argv = ["robustness", "--controller", "su", "--task", "v2h", "--axes", "latency", "--lab-size", "2"]
+    argv += ["--out", str(tmp_path), "--workers", "2", "--json"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["controller"], summary["task"], summary["backend"]) == ("su", "v2h", "analytic")
+    assert [row["value"] for row in summary["sweeps"]] == [0, 1, 2, 3]
+    for row in summary["sweeps"]:
+        assert set(row) == {"axis", "value", "success", "ise", "settling_time", "oracle_ise"}
+        assert row["oracle_ise"] < row["ise"]
+    lab = summary["lab_set"]
+    assert lab["n"] == 2 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
+    assert json.loads((tmp_path / "su-v2h-analytic.json").read_text()) == summary
+    cells = list((tmp_path / "cells").glob("*.json"))
+    assert len(cells) == 4 + 2 + 1 + 2  # the sweep's episodes, the lab's, and the oracles (nominal, 2 cylinders)
+    assert main(argv) == 0 and json.loads(capsys.readouterr().out) == summary
+    assert len(load_runs(tmp_path)) == 1  # the rerun found every case stored
+
+
+def test_cli_robustness_says_what_is_wrong(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["robustness", "--controller", "su", "--policy", "robust", "--out", str(tmp_path)])
+    assert "--policy is for --controller dqn" in capsys.readouterr().err
+    assert (
+        main(["robustness", "--controller", "dqn", "--policy", str(tmp_path / "none.zip"), "--out", str(tmp_path)]) == 2
+    )
+    assert "not found" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["robustness", "--controller", "su", "--axes", "colour"])
