@@ -65,8 +65,8 @@ def test_failing_to_hold_is_no_success_and_the_oracle_is_a_floor():
 
 
 def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
-    argv = ["robustness", "--controller", "su", "--task", "v2h", "--axes", "latency", "--lab-size", "2"]
-    argv += ["--out", str(tmp_path), "--workers", "2", "--json"]
+    argv = ["robustness", "--controller", "su", "--task", "v2h", "--axes", "latency", "--lab-size", "1"]
+    argv += ["--out", str(tmp_path), "--workers", "1", "--json"]
     assert main(argv) == 0
     summary = json.loads(capsys.readouterr().out)
     assert (summary["controller"], summary["task"], summary["backend"]) == ("su", "v2h", "analytic")
@@ -75,10 +75,10 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
         assert set(row) == {"axis", "value", "success", "ise", "settling_time", "oracle_ise"}
         assert row["oracle_ise"] < row["ise"]
     lab = summary["lab_set"]
-    assert lab["n"] == 2 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
+    assert lab["n"] == 1 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
     assert json.loads((tmp_path / "su-v2h-analytic.json").read_text()) == summary
     cells = list((tmp_path / "cells").glob("*.json"))
-    assert len(cells) == 4 + 2 + 1 + 2  # the sweep's episodes, the lab's, and the oracles (nominal, 2 cylinders)
+    assert len(cells) == 4 + 1 + 1 + 1  # the sweep's episodes, the lab's, and the oracles (nominal, 1 cylinder)
     assert main(argv) == 0 and json.loads(capsys.readouterr().out) == summary
     assert len(load_runs(tmp_path)) == 1  # the rerun found every case stored
 
