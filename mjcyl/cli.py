@@ -543,7 +543,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
     tr.add_argument(
-        "--config", default="fast", choices=["fast", "paper"], help="fast (default): ours; paper: the paper's DQN"
+        "--config",
+        default="fast",
+        choices=["fast", "paper", "robust"],
+        help="fast (default): ours; paper: the paper's DQN; robust: fast under the lab set's randomized cylinders, "
+        "sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")

@@ -89,12 +89,6 @@ class LabSet:
         drawn = {name: rng.uniform(low, high, self.n) for name, low, high in self.ranges}
         return [{name: float(values[i]) for name, values in drawn.items()} for i in range(self.n)]
 
-    def range_dict(self) -> dict[str, tuple[float, float]]:
-        """{name: (low, high)}, as AnalyticVecEnv and RandomPlant take them, the actuator lag included."""
-        return {name: (low, high) for name, low, high in self.ranges} | {
-            "actuator_lag": (self.actuator_lag, self.actuator_lag)
-        }
-
 
 LAB = LabSet()
 

@@ -59,7 +59,8 @@ class Starts:
 class AnalyticVectorEnv(VectorEnv):
     """`num_envs` analytic envs in one numpy state (a Gymnasium `VectorEnv`).
 
-    Observations [θ, θ̇, θ_ref] (float32) as the sensor gives them; actions as the env's
+    Observations [θ, θ̇, θ_ref] (float32) as the sensor gives them, with `previous_action` a fourth:
+    the torque the last action asked for, in τ_max (−1/0/+1 for discrete; 0 at a start); actions as the env's
     (`action_type` "discrete": 0/1/2 → −τ_max/0/+τ_max, with a field 90° behind the magnet, off, 90°
     ahead; "continuous": a torque in N m, saturated at each env's τ_max, or with a field its angle ψ).
     Rewards as the env's, clipped below at `reward_floor`, then multiplied by `reward_scale`.
@@ -91,6 +92,7 @@ class AnalyticVectorEnv(VectorEnv):
         ranges: dict[str, tuple[float, float]] | None = None,
         sensor_noise: tuple[float, float] = (0.0, 0.0),
         latency: int = 0,
+        previous_action: bool = False,
         backend: str = "analytic",
         **parameters,
     ) -> None:
@@ -121,9 +123,11 @@ class AnalyticVectorEnv(VectorEnv):
         )
         self.episode_steps, self.starts = episode_steps, starts
         self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
+        self.previous_action = bool(previous_action)
 
         big = np.finfo(np.float32).max
-        self.single_observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
+        size = 4 if self.previous_action else 3
+        self.single_observation_space = gym.spaces.Box(-big, big, shape=(size,), dtype=np.float32)
         if action_type == "discrete":
             self.single_action_space = gym.spaces.Discrete(3)
         elif self.base_plant.actuation == "field":
@@ -141,6 +145,7 @@ class AnalyticVectorEnv(VectorEnv):
         self.omega = np.zeros(num_envs)
         self.actuator = tuple(np.zeros(num_envs) for _ in range(self.base_plant.actuator_size))
         self.steps = np.zeros(num_envs, dtype=np.int64)
+        self.last_command = np.zeros(num_envs)  # the last action's torque in τ_max (previous_action)
         self._readings = np.zeros((latency + 1, num_envs, 2))  # the sensor's, oldest first
 
     # -- the VectorEnv API ---------------------------------------------------------------------
@@ -154,6 +159,7 @@ class AnalyticVectorEnv(VectorEnv):
     def step(self, actions):
         command, tau = self._command(actions)
         plant = self.plant
+        self.last_command = tau / plant.tau_max
         self.theta, self.omega, _, self.actuator = plant.advance(
             self.theta, self.omega, 0.0, command, self.actuator, CONTROL_DT, ANALYTIC_SUBSTEPS
         )
@@ -198,6 +204,7 @@ class AnalyticVectorEnv(VectorEnv):
                 self.plants[i] = self.base_plant.replace(**{name: float(v[j]) for name, v in drawn.items()})
             self.plant = Plant.stack(self.plants)
         self.steps[index] = 0
+        self.last_command[index] = 0.0
         self.theta[index], self.omega[index] = self.theta0, 0.0
         for q in self.actuator:
             q[index] = 0.0
@@ -220,7 +227,10 @@ class AnalyticVectorEnv(VectorEnv):
 
     def _observation(self) -> np.ndarray:
         seen = self._readings[0]
-        return np.stack([seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)], axis=1).astype(np.float32)
+        columns = [seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)]
+        if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
+            columns.append(self.last_command)
+        return np.stack(columns, axis=1).astype(np.float32)
 
 
 def _check_ranges(ranges: dict[str, tuple[float, float]], plant: Plant) -> dict[str, tuple[float, float]]:

@@ -18,11 +18,23 @@ from pathlib import Path
 
 import numpy as np
 
-# label: (mjcyl robustness --controller, --policy) — "robust" is the shipped robust DQN
-CONTROLLERS = {"SU": ("su", None), "DP (nominal)": ("dp", None), "DQN": ("dqn", None), "robust DQN": ("dqn", "robust")}
+# label: (mjcyl robustness --controller, --policy, --predict) — "robust" is the shipped robust DQN
+CONTROLLERS = {
+    "SU": ("su", None, False),
+    "DP (nominal)": ("dp", None, False),
+    "DQN": ("dqn", None, False),
+    "DQN + predictor": ("dqn", None, True),
+    "robust DQN": ("dqn", "robust", False),
+}
 TASKS = ("v2v", "h2v", "h2h", "v2h")
 BACKENDS = ("analytic", "mujoco")
-STYLE = {"SU": "tab:green", "DP (nominal)": "tab:blue", "DQN": "tab:orange", "robust DQN": "tab:red"}
+STYLE = {
+    "SU": "tab:green",
+    "DP (nominal)": "tab:blue",
+    "DQN": "tab:orange",
+    "DQN + predictor": "tab:purple",
+    "robust DQN": "tab:red",
+}
 
 
 def summary_path(out: Path, label: str, task: str, backend: str) -> Path:
@@ -37,7 +49,7 @@ def run(out: Path, tasks, backends, labels, workers: int) -> None:
     for backend in backends:
         for task in tasks:
             for label in labels:
-                controller, policy = CONTROLLERS[label]
+                controller, policy, predict = CONTROLLERS[label]
                 if policy == "robust":
                     try:
                         policy = shipped_policy(task, "robust")
@@ -45,7 +57,9 @@ def run(out: Path, tasks, backends, labels, workers: int) -> None:
                         print(f"skipped {label} on {task}: {error}")
                         continue
                 start = time.perf_counter()
-                summary = robustness(controller, task, backend, out, policy=policy, workers=workers, progress=True)
+                summary = robustness(
+                    controller, task, backend, out, policy=policy, predict=predict, workers=workers, progress=True
+                )
                 summary["label"] = label
                 path = summary_path(out, label, task, backend)
                 write_atomic(path, lambda f, s=summary: f.write(json.dumps(s, indent=1).encode()))
@@ -93,8 +107,11 @@ def figures(found: dict, docs: Path) -> list[Path]:
             ax.set_xlabel(f"{axis} [{UNITS[axis]}]")
             ax.grid(alpha=0.3)
         axes[0].set_ylabel("ISE / oracle's")
-        handles, names = axes[0].get_legend_handles_labels()
-        fig.legend(handles, names, loc="upper center", ncol=4, fontsize=7, frameon=False)
+        legend = {}
+        for ax in axes:  # every controller and backend once, whichever task it ran on
+            for handle, name in zip(*ax.get_legend_handles_labels(), strict=True):
+                legend.setdefault(name, handle)
+        fig.legend(legend.values(), legend.keys(), loc="upper center", ncol=5, fontsize=7, frameon=False)
         fig.tight_layout(rect=(0, 0, 1, 0.86))
         path = docs / f"robustness-{axis}.png"
         fig.savefig(path, dpi=110)
@@ -131,18 +148,19 @@ def sweep_table(found: dict, backend: str = "analytic") -> str:
     for axis in SWEEPS:
         cells = []
         for label in CONTROLLERS:
-            fails, worst = [], 0.0
+            fails, worst, tasks = [], 0.0, 0
             for task in TASKS:
                 s = found.get((label, task, backend))
                 if s is None:
                     continue
+                tasks += 1
                 for r in s["sweeps"]:
                     if r["axis"] == axis:
                         worst = max(worst, r["ise"] / r["oracle_ise"])
                         if not r["success"]:
                             fails.append(f"{task} {r['value']:g}")
             held = f"fails {', '.join(fails)}" if fails else "all hold"
-            cells.append(f"{held}; worst × {worst:.2f}")
+            cells.append(f"{held}; worst × {worst:.3g}" if tasks else "–")
         lines.append(f"| {axis} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

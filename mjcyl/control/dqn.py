@@ -40,21 +40,28 @@ def shipped_policy(task: str, variant: str | None = None) -> Path:
 
 
 class DQNController:
-    """Greedy actions, argmax_a Q(obs, a), of a DQN on the observation (θ, ω, θ_ref)."""
+    """Greedy actions, argmax_a Q(obs, a), of a DQN on the observation (θ, ω, θ_ref), or, for a
+    network trained with the previous action as an input (a 4-entry observation), (θ, ω, θ_ref, the
+    torque of its own last action in τ_max: −1/0/+1, 0 at the start), which it follows itself."""
 
     action_type = "discrete"
 
     def __init__(self, model, theta_ref: float, path: Path | None = None) -> None:
         self.model, self.theta_ref, self.path = model, float(theta_ref), path
         self.meta = getattr(model, "mjcyl", None) or {}
+        self.previous_action = int(model.q_net.observation_space.shape[0]) == 4
+        self.reset()
 
     def reset(self) -> None:
-        pass
+        self.last = 0.0
 
     def __call__(self, theta: float, omega: float) -> int:
-        obs = torch.as_tensor(np.array([[theta, omega, self.theta_ref]], dtype=np.float32))
+        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        obs = torch.as_tensor(np.array([row], dtype=np.float32))
         with torch.no_grad():  # what model.predict(deterministic=True) does, without its overhead
-            return int(self.model.q_net(obs).argmax())
+            action = int(self.model.q_net(obs).argmax())
+        self.last = float(action - 1)
+        return action
 
 
 def load_policy(path: str | Path, task: str, theta_ref: float, trust: bool = False) -> DQNController:

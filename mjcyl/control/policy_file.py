@@ -120,10 +120,13 @@ def policy_spec(data: dict) -> PolicyFile:
     features_kwargs = kwargs.get("features_extractor_kwargs") or {}
     if extractor == TASK_SCALING:
         features = "task_scaling"
-        numbers = {"theta_ref", "span", "omega_scale", "brake"}
+        numbers = {"theta_ref", "span", "omega_scale", "brake", "extra"}
         ok = set(features_kwargs) <= numbers and {"theta_ref", "span", "omega_scale"} <= set(features_kwargs)
         if not ok or not all(v is None or _finite(v) for v in features_kwargs.values()):
             raise UnsafePolicyError(f"TaskScaling's arguments {features_kwargs!r} are not numbers; {TRUST_HINT}")
+        extra = features_kwargs.get("extra", 0)
+        if not (isinstance(extra, int) and 0 <= extra <= 1 and int(observation["_shape"][0]) == 3 + extra):
+            raise UnsafePolicyError(f"TaskScaling's extra inputs {extra!r} do not fit the observation; {TRUST_HINT}")
     elif extractor == FLATTEN and not features_kwargs:
         features = "flatten"
     else:

@@ -268,6 +268,51 @@ class Evaluation(BaseCallback):
         truncate_csv(self.path, timesteps)
 
 
+class SensorEvaluation(Evaluation):
+    """Evaluation on a fixed set of cylinders with the sensor: `env_kwargs` are AnalyticVectorEnv's
+    (num_envs cylinders drawn from its ranges, noise, latency), reset with the same seed each time,
+    so every evaluation plays the same cylinders and noise — held out from the lab set, which is
+    drawn from another seed. One greedy episode of 2048 steps on all of them in one numpy call.
+    The metrics are over the cylinders: the mean ISE and ITSE, the worst settling time and error
+    band; beats_paper is "every cylinder settled by 3 s" (the lab set's success), so best.zip is the
+    policy with the least mean ISE among those that hold every cylinder."""
+
+    SEED = 12345  # not the lab set's (mjcyl.robustness.LAB.seed)
+
+    def evaluate(self) -> dict:
+        import torch
+
+        from mjcyl.metrics import SETTLE_BAND
+        from mjcyl.timing import CONTROL_DT
+        from mjcyl.vec_env import AnalyticVectorEnv
+
+        env = AnalyticVectorEnv(**self.env_kwargs)
+        obs, info = env.reset(seed=self.SEED)
+        e = info["theta"] - env.theta_ref
+        n = env.num_envs
+        ise, itse, outside_last = e * e * CONTROL_DT, np.zeros(n), np.where(np.abs(e) > SETTLE_BAND, 0, -1)
+        band = np.zeros(n)
+        for step in range(1, env.episode_steps + 1):
+            with torch.no_grad():
+                actions = self.model.q_net(torch.as_tensor(obs)).argmax(dim=1).numpy()
+            obs, _, _, _, info = env.step(actions)
+            e = info["theta"] - env.theta_ref
+            ise += e * e * CONTROL_DT
+            itse += step * CONTROL_DT * e * e * CONTROL_DT
+            outside_last = np.where(np.abs(e) > SETTLE_BAND, step, outside_last)
+            if step * CONTROL_DT >= env.episode_steps * CONTROL_DT - 5.0:
+                band = np.maximum(band, np.abs(e))
+        settled = outside_last < env.episode_steps
+        settling = (outside_last + 1) * CONTROL_DT
+        return {
+            "ise": float(np.mean(ise)),
+            "itse": float(np.mean(itse)),
+            "settling_time": float(np.max(settling)) if settled.all() else None,
+            "error_band": float(np.max(band)),
+            "beats_paper": bool(settled.all() and np.max(settling) <= 3.0),
+        }
+
+
 class Checkpoint(BaseCallback):
     """Every `freq` env steps: the model, its replay buffer and the other callbacks' state into a new
     folder ckpt-<steps>/, then `checkpoint.json` is renamed into place to point at it, then older

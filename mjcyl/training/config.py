@@ -10,6 +10,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mjcyl.robustness import LAB
 from mjcyl.training.features import INPUTS
 
 
@@ -50,6 +51,13 @@ class TrainConfig:
     patience: int  # evaluations without a gain in the best ISE, once the paper is beaten, before stopping (-1: never)
     min_gain: float  # what counts as a gain for patience: the best ISE falls by more than this fraction of it
     checkpoint_freq: int  # env steps between checkpoints (model + replay buffer) for --resume
+    # -- robustness (defaults: the ideal plant and sensor, as before) --------------------------------
+    # (name, low, high): plant values drawn uniformly per env at each training episode's start (SI)
+    ranges: tuple[tuple[str, float, float], ...] = ()
+    sensor_noise: tuple[float, float] = (0.0, 0.0)  # training sensor's (σθ rad, σω rad/s)
+    latency: int = 0  # control steps the training sensor's reading lags
+    previous_action: bool = False  # the last action's torque (in τ_max) as a fourth input
+    eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
 
     def __post_init__(self) -> None:
         if self.inputs not in INPUTS:
@@ -69,8 +77,11 @@ class TrainConfig:
                 raise ValueError(f"--set wants NAME=VALUE with NAME one of: {valid}; got {item!r}")
             current = getattr(self, name)
             try:
-                if isinstance(current, tuple):
-                    changes[name] = tuple(int(v) for v in text.split(","))
+                if isinstance(current, tuple) and current and isinstance(current[0], tuple):
+                    raise ValueError  # ranges: not a flat list; set them in a config
+                elif isinstance(current, tuple):
+                    kind = type(current[0]) if current else int
+                    changes[name] = tuple(kind(v) for v in text.split(","))
                 elif isinstance(current, bool):
                     changes[name] = {"true": True, "false": False}[text.lower()]
                 else:
@@ -151,7 +162,17 @@ FAST = TrainConfig(
     checkpoint_freq=100_000,  # chosen: about 30 s of training
 )
 
-CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER)}
+ROBUST = FAST.replace(
+    name="robust",
+    # issue: domain randomization over the lab set's distribution (mjcyl.robustness.LAB), its lag fixed
+    ranges=(*LAB.ranges, ("actuator_lag", LAB.actuator_lag, LAB.actuator_lag)),
+    sensor_noise=LAB.sensor_noise,  # issue: the lab's sensor, σθ 2 mrad and σω 0.05 rad/s
+    latency=LAB.latency,  # issue: the lab sensor's one step
+    previous_action=True,  # measured (study/progress.md): see there
+    eval_cylinders=16,  # measured: best.zip on 16 held-out cylinders with the sensor, not the nominal one
+)
+
+CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST)}
 
 
 def get_config(name: str) -> TrainConfig:

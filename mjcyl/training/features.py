@@ -23,6 +23,9 @@ class TaskScaling(BaseFeaturesExtractor):
     rest. Without it the braking curve is a thin diagonal in (e, ω) that the network blurs, and the
     policies coast into the target rather than brake (docs/training.md).
 
+    With `extra` > 0, the observation's entries after θ_ref (the previous action, in τ_max) are
+    passed on as they are: already of order one.
+
     Fixed constants, not running statistics, so the saved policy needs nothing else to be played."""
 
     def __init__(
@@ -32,17 +35,21 @@ class TaskScaling(BaseFeaturesExtractor):
         span: float,
         omega_scale: float,
         brake: float | None = None,
+        extra: int = 0,
     ) -> None:
-        super().__init__(observation_space, features_dim=2 if brake is None else 4)
+        super().__init__(observation_space, features_dim=(2 if brake is None else 4) + int(extra))
         self.register_buffer("center", torch.tensor([theta_ref, 0.0], dtype=torch.float32))
         self.register_buffer("scale", torch.tensor([span, omega_scale], dtype=torch.float32))
-        self.brake = brake
+        self.brake, self.extra = brake, int(extra)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         x = observations[:, :2] - self.center
         scaled = x / self.scale
-        if self.brake is None:
-            return scaled
-        e, omega = x[:, :1], x[:, 1:]
-        sigma = e + omega * omega.abs() / (2.0 * self.brake)
-        return torch.cat([scaled, sigma / self.scale[0], torch.tanh(sigma / SIGMA_FINE)], dim=1)
+        parts = [scaled]
+        if self.brake is not None:
+            e, omega = x[:, :1], x[:, 1:]
+            sigma = e + omega * omega.abs() / (2.0 * self.brake)
+            parts += [sigma / self.scale[0], torch.tanh(sigma / SIGMA_FINE)]
+        if self.extra:
+            parts.append(observations[:, 3 : 3 + self.extra])
+        return torch.cat(parts, dim=1) if len(parts) > 1 else scaled

@@ -30,6 +30,7 @@ from mjcyl.training.callbacks import (
     EpisodeEpsilon,
     EpisodeLog,
     Evaluation,
+    SensorEvaluation,
     StoppingRule,
     read_checkpoint,
     save_atomic,
@@ -90,8 +91,13 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
             starts=region,
             reward_scale=config.reward_scale,
             reward_floor=config.reward_floor,
+            **sensor_kwargs(config),
         )
     else:
+        if sensor_kwargs(config) != sensor_kwargs(FAST):
+            raise ValueError(
+                "ranges, sensor noise, latency and the previous action train on the analytic vector env only"
+            )
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
@@ -101,6 +107,16 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
 
         venv = DummyVecEnv([one] * config.n_envs)
     return VecMonitor(venv)
+
+
+def sensor_kwargs(config: TrainConfig) -> dict:
+    """AnalyticVectorEnv's randomization and sensor arguments for `config`."""
+    return {
+        "ranges": {name: (low, high) for name, low, high in config.ranges},
+        "sensor_noise": tuple(config.sensor_noise),
+        "latency": config.latency,
+        "previous_action": config.previous_action,
+    }
 
 
 def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None) -> DQN:
@@ -115,6 +131,8 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
             "omega_scale": speed_scale(cylinder, tau_max),
             "brake": tau_max / float(cylinder.inertia(spec.theta_ref)) if config.inputs == "switching" else None,
         }
+        if config.previous_action:
+            policy_kwargs["features_extractor_kwargs"]["extra"] = 1
     model = DQN(
         "MlpPolicy",
         venv,
@@ -212,9 +230,15 @@ def train(
     if not select_reward:
         eval_kwargs = {"task": task, "backend": backend, "plant": plant}
         rule = StoppingRule(config.patience, config.min_gain)
-        callbacks["evaluation"] = Evaluation(
-            eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
-        )
+        if config.eval_cylinders > 0:
+            eval_kwargs = {"num_envs": config.eval_cylinders, "task": task, "plant": plant, **sensor_kwargs(config)}
+            callbacks["evaluation"] = SensorEvaluation(
+                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
+            )
+        else:
+            callbacks["evaluation"] = Evaluation(
+                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
+            )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
         log.restore(checkpoint["log"], checkpoint["timesteps"])
