@@ -1,5 +1,5 @@
-"""Ship a trained policy: copy a run's best.zip to mjcyl/policies/<task>.zip and evaluate it on both
-backends against the DP optimum and the paper's DQN.
+"""Ship a trained policy: copy a run's best.zip to mjcyl/policies/<task>.zip (<task>-robust.zip for a
+run of the robust config) and evaluate it on both backends against the DP optimum and the paper's DQN.
 
     python scripts/ship_policy.py runs/h2v-analytic-fast-s0
 
@@ -33,7 +33,8 @@ def ship(run: Path) -> Path:
     for target, online in zip(policy.q_net_target.parameters(), policy.q_net.parameters(), strict=True):
         target.data = online.data  # one storage: torch.save writes the weights once, not twice
     POLICIES.mkdir(exist_ok=True)
-    path = POLICIES / f"{task}.zip"
+    config = model.mjcyl["config"]
+    path = POLICIES / (f"{task}.zip" if config == "fast" else f"{task}-{config}.zip")  # as shipped_policy names them
     model.save(path)
     return path
 
