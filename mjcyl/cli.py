@@ -405,6 +405,20 @@ GRIDS = ("quick", "tables", "full")  # mjcyl.study.GRIDS, not imported: the stud
 EXECUTORS = ("local", "ray")  # mjcyl.study.EXECUTORS
 
 
+def _add_executor_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """Where a study's units of work run: how many at once, and on which executor."""
+    parser.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help=f"{what} at once (default: the CPUs, {os.cpu_count() or 1} here)",
+    )
+    parser.add_argument(
+        "--executor", default="local", choices=EXECUTORS, help="local (default): a process pool; or ray"
+    )
+    parser.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from mjcyl.robustness import SWEEPS
     from mjcyl.tasks import TASKS
@@ -474,14 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
         "mass sweep, one seed (about 17 min)",
     )
     rp.add_argument("--seeds", type=_positive_int, default=3, help="DQN seeds per cell, --grid full (default 3)")
-    rp.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help=f"cells at once (default: the CPUs, {os.cpu_count() or 1} here)",
-    )
-    rp.add_argument("--executor", default="local", choices=EXECUTORS, help="local (default): a process pool; or ray")
-    rp.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
+    _add_executor_options(rp, "cells")
     rp.add_argument("--out", default="reproduce", metavar="DIR", help=f"results folder (default reproduce/; {CREATES})")
 
     rb = sub.add_parser(
@@ -525,14 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument(
         "--out", default="robustness", metavar="DIR", help=f"results folder (default robustness/; {CREATES})"
     )
-    rb.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help=f"cases at once (default: the CPUs, {os.cpu_count() or 1} here)",
-    )
-    rb.add_argument("--executor", default="local", choices=EXECUTORS, help="local (default): a process pool; or ray")
-    rb.add_argument("--address", help="Ray: an existing cluster's address (default: start a local instance)")
+    _add_executor_options(rb, "cases")
 
     tr = sub.add_parser(
         "train",
