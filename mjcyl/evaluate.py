@@ -8,7 +8,8 @@ from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import Trajectory, rollout
-from mjcyl.wrappers import AngleOnly, Latency, SensorNoise
+from mjcyl.wrappers import AngleOnly
+from mjcyl.wrappers import sensed as with_sensor
 
 UNITS = {
     "ise": "rad² s",
@@ -47,11 +48,7 @@ def evaluate(
     action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
     policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
-    sensed = env
-    if sensor_noise is not None:
-        sensed = SensorNoise(sensed, *sensor_noise)
-    if latency:
-        sensed = Latency(sensed, latency)
+    sensed = with_sensor(env, sensor_noise, latency)
     estimator = None
     if angle_only:
         sensed = AngleOnly(sensed)

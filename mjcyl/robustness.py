@@ -136,10 +136,6 @@ class Case:
         return dataclasses.asdict(self)
 
 
-def oracle_plant(case: Case) -> Plant:
-    return case.true_plant().replace(actuator_lag=0.0)
-
-
 def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
     import torch
@@ -149,11 +145,11 @@ def run_case(case: Case) -> dict:
     from mjcyl.control.estimator import Estimated, torque_of
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
-    from mjcyl.wrappers import Latency, SensorNoise
+    from mjcyl.wrappers import sensed
 
     torch.set_num_threads(1)
     if case.controller == "oracle":
-        plant = oracle_plant(case)
+        plant = case.true_plant()  # an oracle's case holds no lag: Case.oracle()
         env = EllipticCylinderEnv(task=case.task, backend=case.backend, plant=plant)
         solution = cached_solve(plant, env.theta0, env.theta_ref, shape=ORACLE_GRID, progress=False)
         controller = DPController(solution, plant)
@@ -167,12 +163,7 @@ def run_case(case: Case) -> dict:
         env = EllipticCylinderEnv(
             task=case.task, backend=case.backend, plant=case.true_plant(), action_type=action_type
         )
-        sensed = env
-        if case.sigma_theta or case.sigma_omega:
-            sensed = SensorNoise(sensed, case.sigma_theta, case.sigma_omega)
-        if case.latency:
-            sensed = Latency(sensed, case.latency)
-        traj = rollout(sensed, controller, seed=case.seed)
+        traj = rollout(sensed(env, (case.sigma_theta, case.sigma_omega), case.latency), controller, seed=case.seed)
     metrics = traj.metrics()
     whole = len(traj.theta) == env.episode_steps + 1 and not traj.diverged and traj.broke is None
     settled = metrics["settling_time"]

@@ -34,6 +34,7 @@ from mjcyl import rewards
 from mjcyl.env import ACTION_TYPES, make_plant
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
+from mjcyl.wrappers import check_ranges
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,7 @@ class AnalyticVectorEnv(VectorEnv):
             raise ValueError(f"sensor_noise must be (sigma_theta, sigma_omega), finite and >= 0, got {sensor_noise!r}")
         spec = get_task(task)
         self.base_plant = make_plant(plant, **parameters)
-        self.ranges = _check_ranges(ranges or {}, self.base_plant)
+        self.ranges = check_ranges(ranges or {}, self.base_plant)
         self.num_envs, self.task, self.action_type = num_envs, task, action_type
         self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
         self.reward_fn, self.reward_scale, self.reward_floor = (
@@ -231,20 +232,6 @@ class AnalyticVectorEnv(VectorEnv):
         if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
             columns.append(self.last_command)
         return np.stack(columns, axis=1).astype(np.float32)
-
-
-def _check_ranges(ranges: dict[str, tuple[float, float]], plant: Plant) -> dict[str, tuple[float, float]]:
-    """Ranges of plant values: known names, finite low ≤ high, and the plant valid at both ends."""
-    valid = set(Plant.names()) - {"actuation"}
-    unknown = set(ranges) - valid
-    if unknown:
-        raise ValueError(f"unknown parameters {sorted(unknown)}; valid: {sorted(valid)}")
-    for name, (low, high) in ranges.items():
-        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
-            raise ValueError(f"the range of {name} must be finite with low <= high, got ({low}, {high})")
-    for end in (0, 1):
-        plant.replace(**{name: bounds[end] for name, bounds in ranges.items()})  # raises what is out of range
-    return {name: (float(low), float(high)) for name, (low, high) in ranges.items()}
 
 
 class AnalyticVecEnv(VecEnv):

@@ -112,14 +112,7 @@ class RandomPlant(gym.Wrapper):
     from the env's generator; the others are the env's. Values a reset's own options name win."""
 
     def __init__(self, env: gym.Env, ranges: dict[str, tuple[float, float]]) -> None:
-        unknown = set(ranges) - (set(Plant.names()) - {"actuation"})
-        if unknown:
-            raise ValueError(
-                f"unknown parameters {sorted(unknown)}; valid: {sorted(set(Plant.names()) - {'actuation'})}"
-            )
-        for name, (low, high) in ranges.items():
-            if not (np.isfinite(low) and np.isfinite(high) and low <= high):
-                raise ValueError(f"the range of {name} must be finite with low <= high, got ({low}, {high})")
+        ranges = check_ranges(ranges, env.unwrapped.base_plant)
         super().__init__(env)
         self.ranges = dict(ranges)
 
@@ -130,3 +123,25 @@ class RandomPlant(gym.Wrapper):
         options = dict(options or {})
         options["parameters"] = {**drawn, **options.get("parameters", {})}
         return self.env.reset(options=options)
+
+
+def check_ranges(ranges: dict[str, tuple[float, float]], plant: Plant) -> dict[str, tuple[float, float]]:
+    """Ranges of plant values, {name: (low, high)}: known names, finite low <= high, and the plant
+    valid at both ends (so every draw between them is)."""
+    valid = set(Plant.names()) - {"actuation"}
+    unknown = set(ranges) - valid
+    if unknown:
+        raise ValueError(f"unknown parameters {sorted(unknown)}; valid: {sorted(valid)}")
+    for name, (low, high) in ranges.items():
+        if not (np.isfinite(low) and np.isfinite(high) and low <= high):
+            raise ValueError(f"the range of {name} must be finite with low <= high, got ({low}, {high})")
+    for end in (0, 1):
+        plant.replace(**{name: bounds[end] for name, bounds in ranges.items()})  # raises what is out of range
+    return {name: (float(low), float(high)) for name, (low, high) in ranges.items()}
+
+
+def sensed(env: gym.Env, sensor_noise: tuple[float, float] | None = None, latency: int = 0) -> gym.Env:
+    """The env seen through a sensor: noise on each reading (σθ rad, σω rad/s), then `latency` steps late."""
+    if sensor_noise is not None and any(sensor_noise):
+        env = SensorNoise(env, *sensor_noise)
+    return Latency(env, latency) if latency else env

@@ -282,34 +282,31 @@ class SensorEvaluation(Evaluation):
     def evaluate(self) -> dict:
         import torch
 
-        from mjcyl.metrics import SETTLE_BAND
+        from mjcyl.metrics import episode_metrics
         from mjcyl.timing import CONTROL_DT
         from mjcyl.vec_env import AnalyticVectorEnv
 
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
-        e = info["theta"] - env.theta_ref
-        n = env.num_envs
-        ise, itse, outside_last = e * e * CONTROL_DT, np.zeros(n), np.where(np.abs(e) > SETTLE_BAND, 0, -1)
-        band = np.zeros(n)
-        for step in range(1, env.episode_steps + 1):
+        theta, tau = [info["theta"]], []
+        for _ in range(env.episode_steps):
             with torch.no_grad():
                 actions = self.model.q_net(torch.as_tensor(obs)).argmax(dim=1).numpy()
             obs, _, _, _, info = env.step(actions)
-            e = info["theta"] - env.theta_ref
-            ise += e * e * CONTROL_DT
-            itse += step * CONTROL_DT * e * e * CONTROL_DT
-            outside_last = np.where(np.abs(e) > SETTLE_BAND, step, outside_last)
-            if step * CONTROL_DT >= env.episode_steps * CONTROL_DT - 5.0:
-                band = np.maximum(band, np.abs(e))
-        settled = outside_last < env.episode_steps
-        settling = (outside_last + 1) * CONTROL_DT
+            theta.append(info["theta"])
+            tau.append(info["tau"])
+        theta, tau = np.array(theta), np.array(tau)
+        each = [
+            episode_metrics(theta[:, i], tau[:, i], env.theta_ref, env.theta0, CONTROL_DT) for i in range(env.num_envs)
+        ]
+        settling = [m["settling_time"] for m in each]
+        held = all(t is not None for t in settling)
         return {
-            "ise": float(np.mean(ise)),
-            "itse": float(np.mean(itse)),
-            "settling_time": float(np.max(settling)) if settled.all() else None,
-            "error_band": float(np.max(band)),
-            "beats_paper": bool(settled.all() and np.max(settling) <= 3.0),
+            "ise": float(np.mean([m["ise"] for m in each])),
+            "itse": float(np.mean([m["itse"] for m in each])),
+            "settling_time": max(settling) if held else None,
+            "error_band": max(m["error_band"] for m in each),
+            "beats_paper": bool(held and max(settling) <= 3.0),
         }
 
 
