@@ -13,6 +13,9 @@ Each realism term adds to the Linden equation, written for the angle θ about th
   the rest of it starts from rest under the stick test;
 - actuator lag T: the actuator's state q follows its command u held over the step as
   T dq/dt = u − q, which is integrated exactly, q(t) = u + (q₀ − u) e^(−t/T), at every RK4 stage;
+- slew limit r (tau_rate_max): the torque q moves toward its command u at the rate r until it
+  gets there, q(t) = q₀ + clip(u − q₀, −r t, r t), exact at every RK4 stage (a torque source only,
+  and not with lag: one actuator model at a time);
 - actuation: "torque" (q is the torque [N m]) or "field": q = (B_x, B_z) is a uniform field in units
   of full strength acting on a magnet at angle φ_m from the semi-major axis, τ = −τ_max (B_x sin(θ + φ_m)
   + B_z cos(θ + φ_m)), which is τ_max sin(ψ − θ − φ_m) for the full field at angle ψ, (B_x, B_z) =
@@ -43,8 +46,9 @@ class Plant:
     """The physical plant, validated once (SI units): the cylinder (mass [kg], semi-axes a ≥ b [m]),
     the torque limit tau_max [N m] (with field actuation: the magnet's torque in the full field),
     viscous c [N m s/rad], rolling_resistance μ_r [m], friction μ (plane–cylinder Coulomb friction),
-    actuator_lag T [s], actuation ("torque" | "field") and magnet_angle φ_m [rad] (field only).
-    The defaults are the paper's ideal plant."""
+    actuator_lag T [s], the torque's slew limit tau_rate_max r [N m/s] (0: none), actuation
+    ("torque" | "field") and magnet_angle φ_m [rad] (field only). The defaults are the paper's
+    ideal plant."""
 
     mass: float = 0.020
     a: float = 0.034
@@ -54,12 +58,14 @@ class Plant:
     rolling_resistance: float = 0.0
     friction: float = 1.0
     actuator_lag: float = 0.0
+    tau_rate_max: float = 0.0
     actuation: str = "torque"
     magnet_angle: float = 0.0
     g: float = 9.81
     cylinder: EllipticCylinder = field(init=False, repr=False, compare=False)
     _ideal: bool = field(init=False, repr=False, compare=False)
     _lagged: bool = field(init=False, repr=False, compare=False)  # some actuator_lag > 0
+    _slewed: bool = field(init=False, repr=False, compare=False)  # some tau_rate_max > 0
     _rolling: bool = field(init=False, repr=False, compare=False)  # some rolling_resistance > 0
 
     def __post_init__(self) -> None:
@@ -72,6 +78,7 @@ class Plant:
             "rolling_resistance": (0.0, True, "m"),
             "friction": (0.0, False, "(Coulomb coefficient)"),
             "actuator_lag": (0.0, True, "s"),
+            "tau_rate_max": (0.0, True, "N m/s (0: no slew limit)"),
             "g": (0.0, True, "m/s^2"),
         }
         for name, (low, closed, unit) in ranges.items():
@@ -87,16 +94,20 @@ class Plant:
             raise ValueError(f"magnet_angle must be a finite number of rad, got {self.magnet_angle!r}")
         if self.actuation == "torque" and self.magnet_angle != 0.0:
             raise ValueError("magnet_angle is for actuation='field'; a torque source has no magnet")
+        if self.tau_rate_max and (self.actuation != "torque" or self.actuator_lag):
+            raise ValueError("tau_rate_max limits a torque source without actuator_lag (one actuator model at a time)")
         object.__setattr__(self, "magnet_angle", float(self.magnet_angle))
         object.__setattr__(self, "cylinder", EllipticCylinder(self.mass, self.a, self.b, self.g))
         self._flag()
 
     def _flag(self) -> None:
         lagged, rolling = bool(np.any(self.actuator_lag > 0.0)), bool(np.any(self.rolling_resistance > 0.0))
+        slewed = bool(np.any(self.tau_rate_max > 0.0))
         lossless = not rolling and not np.any(self.viscous > 0.0)
         object.__setattr__(self, "_lagged", lagged)
+        object.__setattr__(self, "_slewed", slewed)
         object.__setattr__(self, "_rolling", rolling)
-        object.__setattr__(self, "_ideal", lossless and not lagged and self.actuation == "torque")
+        object.__setattr__(self, "_ideal", lossless and not lagged and not slewed and self.actuation == "torque")
 
     # -- many plants as one ----------------------------------------------------------------------
     @classmethod
@@ -140,8 +151,13 @@ class Plant:
     # -- what the plant is ---------------------------------------------------------------------
     @property
     def ideal(self) -> bool:
-        """No losses, no lag, a torque source: EllipticCylinder.advance is the whole step."""
+        """No losses, no lag or slew limit, a torque source: EllipticCylinder.advance is the whole step."""
         return self._ideal
+
+    @property
+    def stateful(self) -> bool:
+        """The actuator has a state of its own (lag or a slew limit): its output is not its command."""
+        return self._lagged or self._slewed
 
     @property
     def actuator_size(self) -> int:
@@ -235,12 +251,12 @@ class Plant:
         """Advance (θ, θ̇, x) and the actuator's state by `duration` seconds with the actuator's
         command held (RK4, `substeps` equal steps). `command` and `state` are tuples of
         `actuator_size` floats or arrays: a torque [N m], or a field (B_x, B_z) in units of full
-        strength. Without lag the state is the command, and `state` may be None."""
+        strength. Without lag or slew limit the state is the command, and `state` may be None."""
         if self._ideal:
             theta, omega, x = self.cylinder.advance(theta, omega, x, command[0], duration, substeps)
             return theta, omega, x, command
         dt = duration / substeps
-        state = command if state is None or not self._lagged else state
+        state = command if state is None or not self.stateful else state
         if all(isinstance(v, float | int) for v in (theta, omega, x, *command, *state)):
             # floats: plain math, about 20x faster than numpy on arrays of one (the env's case)
             theta, omega, x = float(theta), float(omega), float(x)
@@ -259,15 +275,25 @@ class Plant:
         return theta.reshape(shape), omega.reshape(shape), x.reshape(shape), tuple(np.reshape(q, shape) for q in end)
 
     def _actuator(self, command: tuple, state: tuple, t: ArrayLike) -> tuple:
-        """The actuator's state t seconds into the step: exact first-order lag."""
-        if not self._lagged:
-            return command
-        lag = self.actuator_lag
-        if isinstance(lag, np.ndarray):  # a batch, where some may have no lag: q = u there
-            decay = np.exp(-t / np.where(lag > 0.0, lag, 1.0)) * (lag > 0.0)
-        else:
-            decay = math.exp(-t / lag) if isinstance(t, float | int) else np.exp(-t / lag)
-        return tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
+        """The actuator's state t seconds into the step: exact first-order lag, or the slew-limited
+        ramp (a batch may hold both, in different elements; neither: q = u)."""
+        out = command
+        if self._lagged:
+            lag = self.actuator_lag
+            if isinstance(lag, np.ndarray):  # a batch, where some may have no lag: q = u there
+                decay = np.exp(-t / np.where(lag > 0.0, lag, 1.0)) * (lag > 0.0)
+            else:
+                decay = math.exp(-t / lag) if isinstance(t, float | int) else np.exp(-t / lag)
+            out = tuple(u + (q - u) * decay for u, q in zip(command, state, strict=True))
+        if self._slewed:
+            rate = self.tau_rate_max
+            (u,), (q,) = command, state  # a torque source: one component
+            reach = rate * t
+            if isinstance(u, float) and isinstance(q, float) and isinstance(reach, float):
+                return (q + min(max(u - q, -reach), reach),)
+            ramp = q + np.clip(u - q, -reach, reach)
+            out = (np.where(rate > 0.0, ramp, out[0]) if isinstance(rate, np.ndarray) else ramp,)
+        return out
 
     def _substep(self, theta, omega, x, command, state, t0, dt):
         def torque(th, t):

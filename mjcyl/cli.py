@@ -14,23 +14,32 @@ DEMO_SLOW_MOTION = 0.25  # the demo's replay of the manoeuvre, as a fraction of 
 
 
 def _demo(args: argparse.Namespace) -> int:
-    """The main job: the shipped DQN (DP where none is shipped) on a task, as a video, a phase
-    portrait and its metrics beside the paper's and the DP optimum's."""
+    """The main job: a shipped policy (the DQN by default; DP where none is shipped) on a task, as a
+    video, a phase portrait and its metrics beside the other shipped policy's (the continuous one, or
+    the DQN), the paper's and the DP optimum's."""
     out = _folder(args, args.out_dir)
     gl.check()  # before the work: no GL is a one-line error, not one after a minute
     from mjcyl import plots
     from mjcyl.control import shipped_policy
+    from mjcyl.control.trained import shipped_continuous
     from mjcyl.evaluate import comparison, evaluate
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video
 
+    smooth = shipped_continuous(args.task)
     try:
-        shipped_policy(args.task)
-        controller, label = "dqn", "DQN (shipped policy)"
+        shipped_policy(args.task, None if args.controller == "dqn" else args.controller)
+        controller, label = args.controller, f"{args.controller.upper()} (shipped policy)"
     except FileNotFoundError:
+        if args.controller != "dqn":
+            raise
         controller, label = "dp", "DP (no DQN shipped)"
     result, traj = evaluate(controller, task=args.task, backend=args.backend)
     optimum = result if controller == "dp" else evaluate("dp", task=args.task, backend=args.backend)[0]
+    beside = []  # the other shipped policy: the smooth one next to the DQN, or the DQN next to it
+    other = smooth if controller in ("dqn", "dp") else "dqn"
+    if other is not None and other != controller and (other != "dqn" or controller != "dp"):
+        beside = [(f"{other.upper()} (shipped policy)", evaluate(other, task=args.task, backend=args.backend)[0])]
     video = render_video(
         traj, _plant_of(result).cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION
     )
@@ -42,7 +51,7 @@ def _demo(args: argparse.Namespace) -> int:
         f"b {1e3 * result['b']:g} mm, tau_max {result['tau_max']:g} N m, "
         f"theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad"
     )
-    rows = [(label, result), (f"DP optimum ({args.backend})", optimum)]
+    rows = [(label, result), *beside, (f"DP optimum ({args.backend})", optimum)]
     rows += [
         ("paper's RL (DQN)", PAPER_RL[args.task]._asdict()),
         ("paper's SU (swing-up + LQR)", PAPER_SU[args.task]._asdict()),
@@ -116,7 +125,10 @@ def _train(args: argparse.Namespace) -> int:
     from mjcyl.training import get_config, train
     from mjcyl.training.train import default_run_dir
 
-    config = get_config(args.config).override(args.set)
+    config = get_config(args.config or args.algo or "fast")
+    if args.algo and config.algo != args.algo:
+        raise ValueError(f"--config {args.config} trains {config.algo.upper()}, not --algo {args.algo}")
+    config = config.override(args.set)
     out = args.out or default_run_dir(args.task, args.backend, config, args.seed)
     if not args.resume:  # --resume reads a run that is there, and says so if it is not
         _folder(args, out)
@@ -151,6 +163,7 @@ def _episode(args: argparse.Namespace):
         angle_only=args.angle_only,
         predict=args.predict,
         seed=args.seed,
+        levels=args.levels,
         **_plant(args),
     )
 
@@ -233,6 +246,7 @@ PLANT_OPTIONS = (
     "rolling_resistance",
     "friction",
     "actuator_lag",
+    "tau_rate_max",
     "actuation",
     "magnet_angle",
 )  # analytic.Plant's values (tested equal): not imported, so --help needs no numpy
@@ -251,10 +265,13 @@ def _plant_of(result: dict):
 
 
 CONTROLLER_HELP = (
-    "dqn: a trained DQN policy (the one shipped for the task, or --policy); su: the paper's swing-up + "
-    "LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, the "
-    "least ISE any controller can reach with the three torques (solved once per cylinder and task, then cached)"
+    "dqn: a trained DQN policy (the one shipped for the task, or --policy); sac, td3, ppo: a trained "
+    "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); su: the paper's "
+    "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, the "
+    "least ISE any controller can reach with the three torques (or --levels; solved once per cylinder and task, "
+    "then cached)"
 )
+CONTROLLER_CHOICES = ["dqn", "sac", "td3", "ppo", "su", "dp"]
 CREATES = "missing folders are created"
 
 
@@ -294,6 +311,13 @@ def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
         help="first-order lag T of the actuator, s (default 0; an electromagnet's L/R)",
     )
     group.add_argument(
+        "--tau-rate-max",
+        type=_non_negative,
+        metavar="NM_PER_S",
+        help="slew limit of the torque, N m/s: the applied torque moves toward its command at most this fast "
+        "(default 0: none; 0.1 takes 20 ms from -tau_max to +tau_max)",
+    )
+    group.add_argument(
         "--actuation",
         choices=["torque", "field"],
         help="torque (default): an ideal torque source; field: a uniform "
@@ -312,19 +336,27 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
     from mjcyl.tasks import TASKS
 
     tasks = ", ".join(f"{name} {spec.theta0:.3g} -> {spec.theta_ref:.3g} rad" for name, spec in sorted(TASKS.items()))
-    parser.add_argument("--controller", required=True, choices=["dqn", "su", "dp"], help=CONTROLLER_HELP)
+    parser.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=CONTROLLER_HELP)
     parser.add_argument(
         "--policy",
         metavar="ZIP",
-        help="--controller dqn: 'robust' (the shipped robust DQN) or a stable-baselines3 DQN policy .zip "
-        "(default: the shipped one), read as plain "
+        help="--controller dqn|sac|td3|ppo: a stable-baselines3 policy .zip of that algorithm (default: the "
+        "shipped one; dqn also 'robust', the shipped robust DQN), read as plain "
         "data (weights and JSON): nothing in it runs",
     )
     parser.add_argument(
         "--trust-policy",
         action="store_true",
-        help="load --policy with stable-baselines3's DQN.load instead, which unpickles it and so runs any code "
+        help="load --policy with stable-baselines3's load instead, which unpickles it and so runs any code "
         "in it: for a file that plain reading refuses (a custom policy class), from someone you trust",
+    )
+    parser.add_argument(
+        "--levels",
+        type=int,
+        default=3,
+        metavar="L",
+        help="--controller dp: L torques evenly spaced on [-tau_max, tau_max] (odd, >= 3; default 3, the env's "
+        "three actions; more play continuous torques): what a finer actuator could reach",
     )
     parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
     parser.add_argument("--backend", default=backend, choices=["mujoco", "analytic"], help=f"default {backend}")
@@ -428,9 +460,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser(
         "demo",
         help="the main job: the shipped DQN on h2v (MuJoCo) as demo.mp4, demo_phase.png and its metrics",
-        description="Play the shipped DQN policy (the DP optimum where none is shipped) for one episode; write "
-        f"demo.mp4 (real time, then the manoeuvre at {DEMO_SLOW_MOTION:g} x) and demo_phase.png; print its ISE, "
-        "ITSE and settling time beside the DP optimum's and the paper's.",
+        description="Play the shipped DQN policy (the DP optimum where none is shipped; or --controller) for one "
+        f"episode; write demo.mp4 (real time, then the manoeuvre at {DEMO_SLOW_MOTION:g} x) and demo_phase.png; "
+        "print its ISE, ITSE, settling time and torque variation beside the other shipped policy's (the "
+        "continuous-torque one, or the DQN), the DP optimum's and the paper's.",
+    )
+    demo.add_argument(
+        "--controller",
+        default="dqn",
+        choices=["dqn", "sac", "td3", "ppo"],
+        help="the shipped policy to show: dqn (default; bang-bang) or the smooth continuous-torque one of that "
+        "algorithm (shipped for the algorithm that did best on the task)",
     )
     demo.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help="default mujoco")
@@ -500,7 +540,7 @@ def build_parser() -> argparse.ArgumentParser:
         "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
         "a rerun skips them.",
     )
-    rb.add_argument("--controller", required=True, choices=["dqn", "su", "dp"], help=CONTROLLER_HELP)
+    rb.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=CONTROLLER_HELP)
     rb.add_argument(
         "--policy",
         help="--controller dqn: 'robust' (the shipped robust DQN), or a policy .zip (default: the shipped DQN)",
@@ -536,18 +576,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser(
         "train",
-        help="train a DQN on a task (stable-baselines3)",
-        description="Train a DQN on a task; write best.zip, final.zip, logs, the training curve and checkpoints "
+        help="train a DQN, SAC, TD3 or PPO policy on a task (stable-baselines3)",
+        description="Train a policy on a task; write best.zip, final.zip, logs, the training curve and checkpoints "
         "into the run folder.",
+    )
+    tr.add_argument(
+        "--algo",
+        choices=["dqn", "sac", "td3", "ppo"],
+        help="the learner: dqn (the three actions; default) or sac, td3, ppo (a continuous torque); each has its "
+        "fast config, used unless --config names another of the same algorithm",
     )
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
     tr.add_argument(
         "--config",
-        default="fast",
-        choices=["fast", "paper", "robust"],
-        help="fast (default): ours; paper: the paper's DQN; robust: fast under the lab set's randomized cylinders, "
-        "sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input",
+        choices=["fast", "paper", "robust", "sac", "td3", "ppo"],
+        help="fast (the default DQN): ours; paper: the paper's DQN; robust: fast under the lab set's randomized "
+        "cylinders, sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input; "
+        "sac, td3, ppo: each algorithm's fast config (the default for its --algo)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")

@@ -19,6 +19,7 @@ UNITS = {
     "overshoot": "rad",
     "effort": "N m s",
     "switches": "",
+    "torque_variation": "τ_max",
 }
 
 
@@ -33,21 +34,26 @@ def evaluate(
     angle_only: bool = False,
     predict: bool = False,
     seed: int = 0,
+    levels: int = 3,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
     """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
     backend, plant or any of its values: the env's defaults where not given). action_type defaults to the
     controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
-    A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.dqn).
+    A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.trained).
     The controller acts on what the sensor gives: `sensor_noise` (σθ rad, σω rad/s) and `latency`
     (control steps) as mjcyl.wrappers has them, drawn from `seed`; with `angle_only` the sensor gives θ
     alone and a Kalman filter on the env's plant estimates θ̇ for the controller (mjcyl.control.estimator,
     weighing the angle by the noise's σθ, or 1e-4 rad without noise); with `predict` the controller
     acts on the delayed reading carried to now through the plant's map under the torques commanded
-    since (a Smith predictor). The metrics are on the true state."""
-    action_type = action_type or NATIVE_ACTION_TYPE.get(controller, "discrete")
+    since (a Smith predictor). The DP takes `levels` torque levels (more than 3 play continuous
+    torques). The metrics are on the true state."""
+    native = "continuous" if controller == "dp" and levels != 3 else NATIVE_ACTION_TYPE.get(controller, "discrete")
+    action_type = action_type or native
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
-    policy_controller = make_controller(controller, env, policy=policy, progress=progress, trust_policy=trust_policy)
+    policy_controller = make_controller(
+        controller, env, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels
+    )
     sensed = with_sensor(env, sensor_noise, latency)
     estimator = None
     if angle_only:
@@ -73,6 +79,7 @@ def evaluate(
         "angle_only": angle_only,
         "predict": predict,
         "seed": seed,
+        **({"levels": levels} if controller == "dp" else {}),
         "steps": len(traj.tau),
         "diverged": traj.diverged,
         **_contact(traj),
@@ -143,12 +150,15 @@ def realism_text(result: dict) -> str:
 
 
 def comparison(rows: list[tuple[str, dict]]) -> str:
-    """Rows of (label, metrics) side by side: ISE, ITSE and settling time; None prints as '–'
-    (the paper gives no ISE for v2v and v2h) or 'never' (settling)."""
+    """Rows of (label, metrics) side by side: ISE, ITSE, settling time, error band and torque
+    variation; None prints as '–' (the paper gives no ISE for v2v and v2h, nor any variation) or
+    'never' (settling)."""
     columns = (
         ("ise", "ISE [rad² s]", "{:.3f}"),
         ("itse", "ITSE [rad² s²]", "{:.3f}"),
         ("settling_time", "settling [s]", "{:.2f}"),
+        ("error_band", "band [rad]", "{:.4f}"),
+        ("torque_variation", "variation [τ_max]", "{:.0f}"),
     )
     width = max(len(label) for label, _ in rows) + 2
     lines = [" " * width + "".join(f"{head:>16}" for _, head, _ in columns)]

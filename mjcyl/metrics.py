@@ -12,13 +12,16 @@ import numpy as np
 
 SETTLE_BAND = 0.02  # rad: |e| within this counts as settled (the paper's normalized-reward band)
 ERROR_BAND_WINDOW = 5.0  # s: the error band is max |e| over the last this many seconds
-METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches")
+METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches", "torque_variation")
 
 
-def episode_metrics(theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0: float, dt: float) -> dict:
-    """ISE, ITSE, settling time, error band, overshoot, control effort and torque switches.
+def episode_metrics(
+    theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0: float, dt: float, tau_max: float
+) -> dict:
+    """ISE, ITSE, settling time, error band, overshoot, control effort, torque switches and variation.
 
-    theta: N+1 angles θ(nΔt) [rad], unwrapped; tau: N torques [N m]; dt: the control period [s].
+    theta: N+1 angles θ(nΔt) [rad], unwrapped; tau: N torques [N m]; dt: the control period [s];
+    tau_max: the torque limit [N m].
     e(n) = θ(nΔt) − θ_ref, t(n) = nΔt.
     - ise = Σ e² Δt [rad² s]; itse = Σ t e² Δt [rad² s²] (paper eq. 11-12, n = 0 … N).
     - settling_time [s]: the first t(n) from which |e| ≤ 0.02 rad to the end; None if the last
@@ -26,11 +29,15 @@ def episode_metrics(theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0
     - error_band [rad]: max |e| over the samples with t ≥ t(N) − 5 s.
     - overshoot [rad]: how far θ went past θ_ref in the direction from θ0 to θ_ref (≥ 0).
     - effort = Σ |τ| Δt [N m s]; switches: how often sign(τ) changes between consecutive steps.
+    - torque_variation = Σ |τ(n+1) − τ(n)| / τ_max: the torque's total variation in units of the
+      limit (a bang-bang switch from −τ_max to +τ_max adds 2; a smooth hold adds next to nothing).
     """
     theta = np.asarray(theta, dtype=np.float64)
     tau = np.asarray(tau, dtype=np.float64)
     if theta.ndim != 1 or tau.shape != (theta.size - 1,):
         raise ValueError(f"need N+1 angles and N torques, got {theta.shape} and {tau.shape}")
+    if not tau_max > 0:
+        raise ValueError(f"tau_max must be > 0 N m, got {tau_max!r}")
     e = theta - theta_ref
     t = dt * np.arange(theta.size)
     outside = np.flatnonzero(np.abs(e) > SETTLE_BAND)
@@ -50,4 +57,5 @@ def episode_metrics(theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0
         "overshoot": float(max(0.0, np.max(direction * e))),
         "effort": float(np.sum(np.abs(tau)) * dt),
         "switches": int(np.count_nonzero(sign[1:] != sign[:-1])),
+        "torque_variation": float(np.sum(np.abs(np.diff(tau))) / tau_max),
     }

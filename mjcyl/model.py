@@ -58,6 +58,8 @@ def load_spec(plant: Plant | None = None, contact: ContactOptions | None = None)
     semi-axes, the actuator, and the losses, each with MuJoCo's own mechanism:
     viscous → the roll joint's damping; rolling_resistance → the contact's rolling friction
     (condim 6); friction → the contact's sliding friction; actuator_lag → dyntype filterexact;
+    tau_rate_max → dyntype integrator (the activation is the torque, limited to ±τ_max by its
+    actrange, and the control its rate, limited to ±tau_rate_max: Physics.step ramps it);
     actuation "field" → the torque motor replaced by a magnet (see _field_actuators)."""
     plant = plant or Plant()
     mass, a, b = plant.mass, plant.a, plant.b
@@ -78,6 +80,10 @@ def load_spec(plant: Plant | None = None, contact: ContactOptions | None = None)
     stripe.pos = [0.47 * a, stripe.pos[1], 0.0]
     motor = spec.actuator("torque")
     motor.ctrlrange = [-plant.tau_max, plant.tau_max]
+    if plant.tau_rate_max:
+        motor.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        motor.actlimited, motor.actrange = True, [-plant.tau_max, plant.tau_max]
+        motor.ctrlrange = [-plant.tau_rate_max, plant.tau_rate_max]
     if plant.viscous:
         spec.joint("roll").damping = [plant.viscous, 0.0, 0.0]  # linear; MuJoCo 4 adds polynomial terms
     for name in CONTACT_GEOMS:  # MuJoCo mixes the two geoms' friction by their maximum
@@ -185,6 +191,8 @@ class Physics:
         names = [model.actuator(i).name for i in range(model.nu)]
         self.field = names == list(FIELD_ACTUATORS)  # a magnet in a field, else the torque motor
         self._act = np.arange(model.nu) if self.field else np.array([model.actuator("torque").id])
+        # a slew-limited torque: its activation is the torque and its control the torque's rate
+        self.slewed = not self.field and model.actuator_dyntype[self._act[0]] == mujoco.mjtDyn.mjDYN_INTEGRATOR
 
     @property
     def tau_max(self) -> float:
@@ -193,7 +201,8 @@ class Physics:
         if self.field:
             north = self.model.site("pole_north").pos
             return float(2.0 * np.linalg.norm(north) * abs(self.model.actuator_gear[self._act[0], 0]))
-        lo, hi = self.model.actuator_ctrlrange[self._act[0]]
+        limits = self.model.actuator_actrange if self.slewed else self.model.actuator_ctrlrange
+        lo, hi = limits[self._act[0]]
         return float(min(-lo, hi))
 
     def set_command(self, command: tuple[float, ...]) -> None:
@@ -248,6 +257,24 @@ class Physics:
         mujoco.mj_forward(self.model, d)
 
     def step(self, command: tuple[float, ...], duration: float) -> None:
-        """Hold the actuator's command for `duration` seconds of physics steps."""
-        self.set_command(command)
-        mujoco.mj_step(self.model, self.data, nstep=max(1, round(duration / self.model.opt.timestep)))
+        """Hold the actuator's command for `duration` seconds of physics steps. A slew-limited
+        torque ramps toward it: the full rate for the whole physics steps the ramp takes, the rest
+        of the way in one step, then held (the integrator's act += h ctrl is exact for each)."""
+        steps = max(1, round(duration / self.model.opt.timestep))
+        if not self.slewed:
+            self.set_command(command)
+            mujoco.mj_step(self.model, self.data, nstep=steps)
+            return
+        h, act, actuator = self.model.opt.timestep, self.model.actuator_actadr[self._act[0]], self._act[0]
+        rate = float(self.model.actuator_ctrlrange[actuator, 1])
+        gap = float(command[0]) - float(self.data.act[act])
+        ramp = min(steps, int(abs(gap) / (rate * h)))
+        if ramp:
+            self.data.ctrl[actuator] = math.copysign(rate, gap)
+            mujoco.mj_step(self.model, self.data, nstep=ramp)
+        if ramp < steps:
+            self.data.ctrl[actuator] = (float(command[0]) - float(self.data.act[act])) / h
+            mujoco.mj_step(self.model, self.data)
+            if ramp + 1 < steps:
+                self.data.ctrl[actuator] = 0.0
+                mujoco.mj_step(self.model, self.data, nstep=steps - ramp - 1)

@@ -40,7 +40,7 @@ NOMINAL = Plant()  # what every controller is designed for
 SUCCESS_BY = 3.0  # s: a success has settled within SETTLE_BAND by then, and stays to the end
 ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: see the module doc for what it costs
 SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the lab's ratio, 0.05 rad/s at 2 mrad
-CONTROLLERS = ("su", "dp", "dqn")
+CONTROLLERS = ("su", "dp", "dqn", "sac", "td3", "ppo")
 
 # One axis at a time, the others nominal, perfect sensing but on the sensor axes.
 SWEEPS: dict[str, tuple[float, ...]] = {
@@ -174,6 +174,7 @@ def run_case(case: Case) -> dict:
         "ise": metrics["ise"],
         "settling_time": settled,
         "error_band": metrics["error_band"],
+        "torque_variation": metrics["torque_variation"],
         "steps": len(traj.tau),
         "broke": traj.broke,
         "diverged": traj.diverged,
@@ -238,12 +239,14 @@ def robustness(
         raise ValueError(f"unknown controller {controller!r}; valid: {list(CONTROLLERS)}")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
-    if policy is not None and controller != "dqn":
-        raise ValueError("--policy is for --controller dqn")
-    if policy == "robust":
-        from mjcyl.control.dqn import shipped_policy
+    if policy is not None and controller not in ("dqn", "sac", "td3", "ppo"):
+        raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")
+    if policy == "robust" and controller != "dqn":
+        raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
+    if policy == "robust" or (policy is None and controller in ("sac", "td3", "ppo")):
+        from mjcyl.control.trained import shipped_policy
 
-        policy = shipped_policy(task, "robust")
+        policy = shipped_policy(task, "robust" if policy else controller)  # named, so its digest is in the key
     if policy is not None and not Path(policy).is_file():
         raise FileNotFoundError(f"policy file {str(policy)!r} not found")
     sweeps = SWEEPS if sweeps is None else sweeps
@@ -268,6 +271,7 @@ def robustness(
             "success": r["success"],
             "ise": r["ise"],
             "settling_time": r["settling_time"],
+            "torque_variation": r.get("torque_variation"),  # None in cases stored before it was measured
             "oracle_ise": oracle["ise"],
         }
 
@@ -297,6 +301,7 @@ def robustness(
             "ise_ratio_median": float(np.median(ratio)),
             "ise_ratio_p90": float(np.percentile(ratio, 90)),
             "failed": [i for i, row in enumerate(rows) if not row["success"]],
+            "torque_variation_median": _median([row["torque_variation"] for row in rows]),
         }
     return summary
 
@@ -308,13 +313,15 @@ def table(summary: dict) -> str:
         f"{name} designed for the nominal cylinder, on {summary['task']} ({summary['backend']})"
         + (", late readings carried to now by the nominal model" if summary.get("predict") else ""),
         f"  success: {summary['success']}; oracle: {summary['oracle']}",
-        f"  {'axis':<19}{'value':>10}  {'success':>7}{'ISE':>10}{'x oracle':>10}{'settling [s]':>14}",
+        f"  {'axis':<19}{'value':>10}  {'success':>7}{'ISE':>10}{'x oracle':>10}{'settling [s]':>14}{'variation':>11}",
     ]
     for row in summary["sweeps"]:
         settling = "never" if row["settling_time"] is None else f"{row['settling_time']:.2f}"
+        variation = row.get("torque_variation")
         lines.append(
             f"  {row['axis']:<19}{row['value']:>10.4g}  {'yes' if row['success'] else 'NO':>7}"
             f"{row['ise']:>10.4g}{row['ise'] / row['oracle_ise']:>10.2f}{settling:>14}"
+            + (f"{variation:>11.1f}" if variation is not None else f"{'–':>11}")
         )
     lab = summary.get("lab_set")
     if lab:
@@ -322,5 +329,15 @@ def table(summary: dict) -> str:
             f"  lab set ({lab['n']} cylinders, noise {lab['sensor_noise'][0]:g} rad / {lab['sensor_noise'][1]:g} rad/s,"
             f" latency {lab['latency']} step, lag {lab['actuator_lag'] * 1e3:g} ms): success {lab['success_rate']:.0%},"
             f" ISE / oracle median {lab['ise_ratio_median']:.2f}, p90 {lab['ise_ratio_p90']:.2f}"
+            + (
+                f", torque variation median {lab['torque_variation_median']:.0f} tau_max"
+                if lab.get("torque_variation_median") is not None
+                else ""
+            )
         )
     return "\n".join(lines)
+
+
+def _median(values: list) -> float | None:
+    """The median, or None where some case was stored before the value was measured."""
+    return None if any(v is None for v in values) else float(np.median(values))

@@ -54,6 +54,7 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         z=np.array(z),
         theta_ref=base.theta_ref,
         theta0=base.theta0,
+        tau_max=base.tau_max,
         diverged=bool(infos and infos[-1]["diverged"]),
         info=infos,
         broke=base._broken,

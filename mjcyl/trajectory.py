@@ -23,13 +23,14 @@ class Trajectory:
     z: np.ndarray
     theta_ref: float
     theta0: float
+    tau_max: float  # N m: the episode's torque limit (torque_variation is in its units)
     diverged: bool = False
     info: list[dict] = field(default_factory=list, repr=False)
     broke: str | None = None  # where the analytic rolling model stopped holding: "slipping" | "airborne"
 
     def metrics(self) -> dict:
         """The paper's metrics; an episode the rolling model ended early never counts as settled."""
-        metrics = episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT)
+        metrics = episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT, self.tau_max)
         if self.broke:
             metrics["settling_time"] = None
         return metrics

@@ -1,4 +1,5 @@
-"""SU and DP on every task and both backends: ISE, ITSE, settling time, and SU as a ratio to DP.
+"""SU and DP on every task and both backends: ISE, ITSE, settling time, torque variation, and SU as a
+ratio to DP.
 
     python scripts/baselines.py [--mass 0.020] [--a 0.034] [--b 0.026] [--out baselines.md]
 
@@ -27,8 +28,8 @@ def main() -> None:
     args = parser.parse_args()
     params = {"mass": args.mass, "a": args.a, "b": args.b}
     rows = [
-        "| task | backend | controller | ISE [rad² s] | ITSE [rad² s²] | settling [s] | ISE / DP |",
-        "|" + "---|" * 7,
+        "| task | backend | controller | ISE [rad² s] | ITSE [rad² s²] | settling [s] | variation [τ_max] | ISE / DP |",
+        "|" + "---|" * 8,
     ]
     solve_times = {}
     for task in sorted(TASKS):
@@ -46,7 +47,8 @@ def main() -> None:
                 settle = "never" if m["settling_time"] is None else f"{m['settling_time']:.2f}"
                 ratio = m["ise"] / results["DP"]["ise"]
                 rows.append(
-                    f"| {task} | {backend} | {name} | {m['ise']:.3f} | {m['itse']:.3f} | {settle} | {ratio:.2f} |"
+                    f"| {task} | {backend} | {name} | {m['ise']:.3f} | {m['itse']:.3f} | {settle} "
+                    f"| {m['torque_variation']:.0f} | {ratio:.2f} |"
                 )
                 print(rows[-1], flush=True)
     rows.append("")

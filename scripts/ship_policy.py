@@ -1,12 +1,14 @@
-"""Ship a trained policy: copy a run's best.zip to mjcyl/policies/<task>.zip (<task>-robust.zip for a
-run of the robust config) and evaluate it on both backends against the DP optimum and the paper's DQN.
+"""Ship a trained policy: copy a run's best.zip into mjcyl/policies/ and evaluate it on both backends
+against the DP optimum and the paper's DQN.
 
-    python scripts/ship_policy.py runs/h2v-analytic-fast-s0
+    python scripts/ship_policy.py runs/h2v-analytic-fast-s0 [runs/v2v-analytic-sac-s2 ...]
 
-The copy drops what only training needs (Adam's moment estimates, the replay buffer's settings,
-a separate copy of the target network's weights);
-`mjcyl evaluate --controller dqn` loads it as it is. The evaluation table goes to stdout.
-It reads the run's best.zip with DQN.load, which unpickles it: ship your own runs only.
+Names, as mjcyl.control.trained.shipped_policy reads them: <task>.zip for a DQN of the fast config,
+<task>-robust.zip for the robust config, <task>-<algo>.zip for a continuous-torque policy (sac, td3,
+ppo). The copy drops what only training needs (the optimizers' moment estimates, the replay buffer's
+settings, separate copies of the target networks' weights); `mjcyl evaluate --controller <algo>`
+loads it as it is. The evaluation table goes to stdout.
+It reads the run's best.zip with stable-baselines3's load, which unpickles it: ship your own runs only.
 """
 
 from __future__ import annotations
@@ -15,28 +17,37 @@ import argparse
 import json
 from pathlib import Path
 
-from stable_baselines3 import DQN
+import torch
 
-from mjcyl.control.dqn import INFERENCE_ONLY
+from mjcyl.control.trained import INFERENCE_ONLY, algorithm_class
 from mjcyl.evaluate import evaluate
 from mjcyl.paper import PAPER_RL, beats_paper_rl
 
 POLICIES = Path(__file__).resolve().parent.parent / "mjcyl" / "policies"
+TARGETS = {"q_net_target": "q_net", "actor_target": "actor", "critic_target": "critic"}  # target: online
 
 
-def ship(run: Path) -> Path:
-    model = DQN.load(run / "best.zip", device="cpu", custom_objects=INFERENCE_ONLY)
-    task = model.mjcyl["task"]
+def ship(run: Path) -> tuple[Path, str]:
+    algo = json.loads((run / "config.json").read_text())["config"].get("algo", "dqn")
+    model = algorithm_class(algo).load(run / "best.zip", device="cpu", custom_objects=INFERENCE_ONLY)
+    task, config = model.mjcyl["task"], model.mjcyl["config"]
     policy = model.policy
-    policy.optimizer = policy.optimizer_class(policy.parameters(), **policy.optimizer_kwargs)  # empty state
-    policy.optimizer.param_groups[0]["lr"] = model.learning_rate
-    for target, online in zip(policy.q_net_target.parameters(), policy.q_net.parameters(), strict=True):
-        target.data = online.data  # one storage: torch.save writes the weights once, not twice
+    for name in model._get_torch_save_params()[0]:  # "policy", "actor.optimizer", ...: the optimizers emptied
+        owner, _, attr = name.rpartition(".")
+        optimizer = getattr(model if not owner else getattr(model, owner), attr)
+        if isinstance(optimizer, torch.optim.Optimizer):
+            optimizer.state.clear()
+    for target, online in TARGETS.items():  # one storage each: torch.save writes the weights once, not twice
+        if hasattr(policy, target):
+            for t, o in zip(getattr(policy, target).parameters(), getattr(policy, online).parameters(), strict=True):
+                t.data = o.data
     POLICIES.mkdir(exist_ok=True)
-    config = model.mjcyl["config"]
-    path = POLICIES / (f"{task}.zip" if config == "fast" else f"{task}-{config}.zip")  # as shipped_policy names them
-    model.save(path)
-    return path
+    if algo == "dqn":
+        name = f"{task}.zip" if config == "fast" else f"{task}-{config}.zip"
+    else:
+        name = f"{task}-{algo}.zip"
+    model.save(POLICIES / name)
+    return POLICIES / name, algo
 
 
 def main() -> None:
@@ -45,21 +56,22 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     for run in args.runs:
-        path = ship(run)
+        path, algo = ship(run)
         task = json.loads((run / "config.json").read_text())["task"]
         for backend in ("analytic", "mujoco"):
-            dqn, _ = evaluate("dqn", policy=path, task=task, backend=backend, progress=False)
+            played, _ = evaluate(algo, policy=path, task=task, backend=backend, progress=False)
             dp, _ = evaluate("dp", task=task, backend=backend, progress=False)
-            rows.append((task, backend, dqn, dp))
+            rows.append((task, algo, backend, played, dp))
         print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KiB) from {run}")
-    head = f"{'task':<4} {'backend':<8} {'ISE':>7} {'ITSE':>7} {'settle s':>8} {'DP ISE':>7} {'ISE/DP':>6}"
-    print(head + " paper (settle, ISE) beaten")
-    for task, backend, dqn, dp in rows:
+    head = f"{'task':<4} {'algo':<4} {'backend':<8} {'ISE':>7} {'ITSE':>7} {'settle s':>8} {'DP ISE':>7} {'ISE/DP':>6}"
+    print(head + f" {'band mrad':>9} {'variation':>9} paper (settle, ISE) beaten")
+    for task, algo, backend, played, dp in rows:
         paper = PAPER_RL[task]
-        settle = "never" if dqn["settling_time"] is None else f"{dqn['settling_time']:.2f}"
+        settle = "never" if played["settling_time"] is None else f"{played['settling_time']:.2f}"
         print(
-            f"{task:<4} {backend:<8} {dqn['ise']:>7.4f} {dqn['itse']:>7.4f} {settle:>8} {dp['ise']:>7.4f} "
-            f"{dqn['ise'] / dp['ise']:>6.3f} ({paper.settling_time}, {paper.ise}) {beats_paper_rl(task, dqn)}"
+            f"{task:<4} {algo:<4} {backend:<8} {played['ise']:>7.4f} {played['itse']:>7.4f} {settle:>8} "
+            f"{dp['ise']:>7.4f} {played['ise'] / dp['ise']:>6.3f} {1e3 * played['error_band']:>9.2f} "
+            f"{played['torque_variation']:>9.1f} ({paper.settling_time}, {paper.ise}) {beats_paper_rl(task, played)}"
         )
 
 

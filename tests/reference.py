@@ -132,6 +132,30 @@ def solve_plant(
     return np.array(out)
 
 
+def solve_slewed(theta0, omega0, torques, rate, m=0.020, a=0.034, b=0.026, dt=0.01):
+    """States [θ, θ̇, x, q] after each control step under the commanded torques, the torque q moving
+    toward each at `rate` [N m/s] until it gets there (from 0 at the start): per step, DOP853 over
+    the ramp with q linear in time, then over the rest with q held."""
+    y, q, out = np.array([theta0, omega0, 0.0]), 0.0, []
+    for u in torques:
+        ramp = min(dt, abs(u - q) / rate)
+        slope = np.sign(u - q) * rate
+        for t0, t1, q0, s in ((0.0, ramp, q, slope), (ramp, dt, q + slope * ramp, 0.0)):
+            if t1 > t0:
+                sol = solve_ivp(
+                    lambda t, yy, q0=q0, s=s, t0=t0: rhs(t, yy, q0 + s * (t - t0), m, a, b),
+                    (t0, t1),
+                    y,
+                    method="DOP853",
+                    rtol=1e-12,
+                    atol=1e-14,
+                )
+                y = sol.y[:, -1]
+        q += slope * ramp
+        out.append([*y, q])
+    return np.array(out)
+
+
 def contact_forces(theta, omega, tau, m=0.020, a=0.034, b=0.026):
     """(N, F): m (g + z̈) and m ẍ of the center while it rolls, z = h(θ), ẋ = h θ̇."""
     accel = rhs(0.0, [theta, omega, 0.0], tau, m, a, b)[1]

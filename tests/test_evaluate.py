@@ -95,5 +95,5 @@ def test_a_file_that_is_no_policy_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.zip"
     bad.write_text("not a zip")
     out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(bad))
-    assert out.returncode == 2 and "is not a stable-baselines3 DQN policy" in out.stderr
+    assert out.returncode == 2 and "is not a stable-baselines3 policy" in out.stderr
     assert "Traceback" not in out.stderr

@@ -19,8 +19,8 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from mjcyl.control.dqn import INFERENCE_ONLY, load_policy, shipped_policy
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
+from mjcyl.control.trained import INFERENCE_ONLY, load_policy, shipped_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.evaluate import evaluate
 from mjcyl.rollout import rollout

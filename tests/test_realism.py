@@ -58,6 +58,24 @@ def test_trajectories_match_the_reference(term, backend):
 
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+def test_slew_limited_torque_matches_the_reference_ramp(backend):
+    """tau_rate_max: the applied torque ramps toward each command at that rate (both backends
+    against tests/reference.py's piecewise solve), never faster."""
+    rate, (steps, limit) = 0.05, LIMIT[backend]  # N m/s: a full swing of ±1e-3 N m takes 4 steps
+    env = EllipticCylinderEnv(task="h2v", backend=backend, action_type="continuous", tau_rate_max=rate)
+    torques = np.random.default_rng(4).choice([-1e-3, -3e-4, 0.0, 6e-4, 1e-3], steps).astype(np.float32)
+    infos = run(env, [np.array([u]) for u in torques])
+    commanded = np.clip(torques.astype(float), -1e-3, 1e-3)  # float32's 1e-3 is a hair above: saturated
+    want = ref.solve_slewed(0.0, 0.0, commanded, rate)
+    applied = np.array([i["tau_applied"] for i in infos])
+    assert np.abs(np.array([i["theta"] for i in infos]) - want[:, 0]).max() < limit
+    np.testing.assert_allclose(applied, want[:, 3], rtol=0, atol=1e-12)
+    assert np.abs(np.diff(np.concatenate([[0.0], applied]))).max() <= rate * 0.01 * (1 + 1e-9)
+    unlimited = ref.solve_plant(0.0, 0.0, commanded / 1e-3)[:, 0]
+    assert np.abs(want[:, 0] - unlimited).max() > 5 * limit  # the limit moves θ far more than the error allowed
+
+
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 def test_continuous_field_angle_and_applied_torque(backend):
     plant = Plant(actuation="field", magnet_angle=0.4, actuator_lag=5e-3)
     env = EllipticCylinderEnv(task="h2v", backend=backend, plant=plant, action_type="continuous")
@@ -192,6 +210,9 @@ def test_slip_onset_matches_between_backends():
         ({"friction": 0.0}, "friction must be a finite number > 0"),
         ({"actuator_lag": -0.01}, "actuator_lag must be a finite number >= 0 s"),
         ({"actuation": "magnet"}, "valid: ['torque', 'field']"),
+        ({"tau_rate_max": -1.0}, "tau_rate_max must be a finite number >= 0"),
+        ({"tau_rate_max": 0.1, "actuator_lag": 0.005}, "one actuator model at a time"),
+        ({"tau_rate_max": 0.1, "actuation": "field"}, "tau_rate_max limits a torque source"),
         ({"magnet_angle": 0.3}, "magnet_angle is for actuation='field'"),
         ({"actuation": "field", "magnet_angle": float("inf")}, "magnet_angle must be a finite number"),
         ({"mass": 0.0}, "mass must be a finite number > 0"),

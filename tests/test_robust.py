@@ -7,7 +7,7 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
-from mjcyl.control.dqn import DQNController, load_policy
+from mjcyl.control.trained import DQNController, load_policy
 from mjcyl.training import train
 from mjcyl.training.config import ROBUST, get_config
 from mjcyl.vec_env import AnalyticVectorEnv

@@ -16,7 +16,7 @@ import torch
 from stable_baselines3 import DQN
 
 from analytic import Plant
-from mjcyl.control.dqn import INFERENCE_ONLY, load_policy
+from mjcyl.control.trained import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
@@ -153,7 +153,7 @@ def test_a_short_run_learns_beats_the_paper_says_so_and_stops(tmp_path):
     assert summary["timesteps"] < 100_000 and summary["stopped"] in stop
     evals = [float(r["ise"]) for r in rows(tmp_path / "eval.csv")]
     untrained = DQN("MlpPolicy", EllipticCylinderEnv(task="v2h", backend="analytic"), seed=0, device="cpu")
-    from mjcyl.control.dqn import DQNController
+    from mjcyl.control.trained import DQNController
 
     start = rollout(EllipticCylinderEnv(task="v2h", backend="analytic"), DQNController(untrained, np.pi)).metrics()
     assert summary["best"]["ise"] < 0.25 * min(start["ise"], evals[0]), (start["ise"], evals)

@@ -83,8 +83,13 @@ LAB_RANGES = {"mass": (0.015, 0.025), "a": (0.028, 0.036), "tau_max": (0.8e-3, 1
 
 @pytest.mark.parametrize(
     "extra",
-    [{}, {"rolling_resistance": (0.0, 2e-4), "actuator_lag": (0.0, 0.02)}, {"magnet_angle": (-0.5, 0.5)}],
-    ids=["lab", "rolling+lag", "field"],
+    [
+        {},
+        {"rolling_resistance": (0.0, 2e-4), "actuator_lag": (0.0, 0.02)},
+        {"magnet_angle": (-0.5, 0.5)},
+        {"tau_rate_max": (0.02, 0.2)},
+    ],
+    ids=["lab", "rolling+lag", "field", "slew"],
 )
 def test_each_env_steps_like_an_env_built_for_its_drawn_cylinder(extra):
     """Per-env plants: env i of the vector, with the values it drew, against a single env made with them."""

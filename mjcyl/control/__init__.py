@@ -1,4 +1,5 @@
-"""Controllers for the env: SU (swing-up + LQR), DP (the grid optimum) and a trained DQN."""
+"""Controllers for the env: SU (swing-up + LQR), DP (the grid optimum), a trained DQN and trained
+continuous-torque policies (SAC, TD3, PPO)."""
 
 from __future__ import annotations
 
@@ -6,18 +7,27 @@ from pathlib import Path
 
 from mjcyl.control.base import Controller, Quantized
 from mjcyl.control.dp import DPController, cached_solve
-from mjcyl.control.dqn import DQNController, load_policy, shipped_policy
 from mjcyl.control.swingup import SwingUpLQR
+from mjcyl.control.trained import CONTINUOUS, ActorController, DQNController, load_policy, shipped_policy
 
-CONTROLLERS = ("su", "dp", "dqn")
-NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"}
+CONTROLLERS = ("su", "dp", "dqn", *CONTINUOUS)
+NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"} | {a: "continuous" for a in CONTINUOUS}
 
 
 def make_controller(
-    name: str, env, policy: str | Path | None = None, progress: bool = True, trust_policy: bool = False
+    name: str,
+    env,
+    policy: str | Path | None = None,
+    progress: bool = True,
+    trust_policy: bool = False,
+    levels: int = 3,
 ) -> Controller:
-    """The controller `name` for the env's cylinder, torque limit, target and action type. A DQN
-    policy file is read as plain data unless `trust_policy` (then unpickled: mjcyl.control.dqn)."""
+    """The controller `name` for the env's cylinder, torque limit, target and action type. A trained
+    one ("dqn", "sac", "td3", "ppo") plays `policy`: a file, None for the one shipped for the task,
+    "robust" for the shipped robust DQN; a policy file is read as plain data unless `trust_policy`
+    (then unpickled: mjcyl.control.trained).
+    The DP takes `levels` torques evenly spaced on [−τ_max, τ_max] (3: the env's discrete actions;
+    more need action_type "continuous")."""
     env = env.unwrapped
     if name == "su":
         continuous = env.action_type == "continuous"
@@ -25,18 +35,36 @@ def make_controller(
         return su if continuous else Quantized(su, env.tau_max)
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {list(CONTROLLERS)}")
-    if env.action_type != "discrete":
-        raise ValueError(f"controller {name!r} plays the three discrete actions; use action_type 'discrete'")
+    if levels != 3 and name != "dp":
+        raise ValueError(f"levels is the DP's; controller {name!r} has none")
+    if name == "dp" and levels != 3:
+        if env.action_type != "continuous":
+            raise ValueError(f"a DP of {levels} torque levels plays continuous torques; use action_type 'continuous'")
+        solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=progress, levels=levels)
+        return DPController(solution, env.plant, continuous=True)
+    if env.action_type != NATIVE_ACTION_TYPE[name]:
+        raise ValueError(
+            f"controller {name!r} plays {'the three discrete actions' if name in ('dp', 'dqn') else 'torques'}; "
+            f"use action_type {NATIVE_ACTION_TYPE[name]!r}"
+        )
     if name == "dp":
         solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=progress)
         return DPController(solution, env.plant)
-    path = shipped_policy(env.task, policy) if policy in (None, "robust") else policy  # "robust": the shipped one
-    return load_policy(path, env.task, env.theta_ref, trust=trust_policy)
+    if name in CONTINUOUS and env.plant.actuation != "torque":
+        raise ValueError(f"controller {name!r} plays torques; with a field the continuous action is its angle")
+    if policy == "robust" and name != "dqn":
+        raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
+    if policy in (None, "robust"):  # the shipped one
+        path = shipped_policy(env.task, policy if name == "dqn" else name)
+    else:
+        path = policy
+    return load_policy(path, env.task, env.theta_ref, env.tau_max, trust=trust_policy, algo=name)
 
 
 __all__ = [
     "CONTROLLERS",
     "NATIVE_ACTION_TYPE",
+    "ActorController",
     "Controller",
     "DPController",
     "DQNController",

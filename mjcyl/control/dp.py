@@ -1,6 +1,8 @@
-"""DP: the best controller possible for the env's three actions, by value iteration on a grid.
+"""DP: the best controller possible for the env's three actions (or L torque levels), by value
+iteration on a grid.
 
-The state (θ, ω) lives on a regular grid; each action a ∈ {−τ_max, 0, +τ_max} moves every node by
+The state (θ, ω) lives on a regular grid; each action a ∈ {−τ_max, 0, +τ_max} (with `levels` L: the
+L torques evenly spaced on [−τ_max, τ_max], what a finer actuator could give) moves every node by
 the exact 10 ms zero-order-hold map of the analytic model (`Plant.advance`, the same
 integrator the analytic backend steps), and the landing point is spread over its four neighbours
 by bilinear weights — one sparse matrix P_a per action, built once. Value iteration with the
@@ -8,7 +10,7 @@ paper's ISE as the cost,
 
     V ← min_a ( e(θ)² Δt + γ P_a V ),   e = θ − θ_ref,
 
-is then three sparse products per sweep. The horizon is the episode's: starting from the terminal
+is then one sparse product per action and sweep. The horizon is the episode's: starting from the terminal
 cost V = e² Δt, N = 2048 sweeps give V_N, the least Σ_{n=0}^{N} e(n)² Δt over an episode — exactly
 the ISE the metrics score. (Infinite-horizon value iteration does not converge here: a state the
 grid clamps at its edge, in the well beyond the next upright, pays e² Δt forever.) The result is
@@ -49,6 +51,15 @@ CACHE_VERSION = 3  # bump when anything changes what a cached table contains
 ACTIONS = (-1.0, 0.0, 1.0)  # torque per action, in τ_max: the env's actions 0, 1, 2
 
 
+def torque_levels(levels: int) -> tuple[float, ...]:
+    """`levels` torques evenly spaced on [−1, 1] (in τ_max): odd and ≥ 3, so that 0 is one of them;
+    3 gives ACTIONS, the env's discrete actions."""
+    if not (isinstance(levels, int) and levels >= 3 and levels % 2 == 1):
+        raise ValueError(f"levels must be an odd integer >= 3 (3: the env's three actions), got {levels!r}")
+    half = levels // 2
+    return tuple(k / half for k in range(-half, half + 1))
+
+
 @dataclass(frozen=True)
 class Grid:
     """A regular grid: n_theta nodes on [theta_lo, theta_hi] [rad], n_omega on [-omega_max, omega_max] [rad/s]."""
@@ -83,6 +94,8 @@ def default_grid(plant: Plant, theta0: float, theta_ref: float, shape: tuple[int
     margin = 0.5 * math.pi + 0.3
     lo, hi = min(theta0, theta_ref) - margin, max(theta0, theta_ref) + margin
     grid = Grid(lo, hi, shape[0], speed_scale(plant.cylinder, plant.tau_max), shape[1])
+    if plant.tau_rate_max:
+        raise ValueError("the DP does not model a slew limit (tau_rate_max): solve it for the plant without one")
     if plant.actuator_lag == 0.0:
         return grid
     if plant.actuation != "torque":
@@ -100,9 +113,9 @@ def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
 
 @dataclass
 class DPSolution:
-    """The Q table (3, n_theta, n_omega[, n_act]) [rad² s] on `grid`, and how the solve went: the
-    sweeps (the horizon), how many nodes changed their greedy action over the last 64 sweeps, the
-    wall time."""
+    """The Q table (L, n_theta, n_omega[, n_act]) [rad² s] on `grid`, one entry per torque level
+    (`levels`, in τ_max), and how the solve went: the sweeps (the horizon), how many nodes changed
+    their greedy action over the last 64 sweeps, the wall time."""
 
     q: np.ndarray
     grid: Grid
@@ -110,6 +123,7 @@ class DPSolution:
     sweeps: int
     changed: int
     seconds: float
+    levels: tuple[float, ...] = ACTIONS
 
     def value(self, theta: float, omega: float, act: float = 0.0) -> float:
         """V(θ, ω[, q]) = min_a Q_a: the grid's estimate of the least ISE from there."""
@@ -117,15 +131,21 @@ class DPSolution:
 
 
 def transition_matrices(
-    plant: Plant, grid: Grid, dt: float = CONTROL_DT, substeps: int = ANALYTIC_SUBSTEPS
+    plant: Plant,
+    grid: Grid,
+    dt: float = CONTROL_DT,
+    substeps: int = ANALYTIC_SUBSTEPS,
+    levels: tuple[float, ...] = ACTIONS,
 ) -> list[list[scipy.sparse.csr_matrix]]:
-    """P[a][j] for each action a and actuator node j: row i holds the bilinear weights of where the
-    (θ, ω) node i lands after dt with the actuator starting at grid.act[j]."""
+    """P[a][j] for each torque level a and actuator node j: row i holds the bilinear weights of where
+    the (θ, ω) node i lands after dt with the actuator starting at grid.act[j]."""
+    if len(levels) != len(ACTIONS) and plant.actuation != "torque":
+        raise ValueError("torque levels other than the three actions need a torque source (a field's are angles)")
     theta, omega = np.meshgrid(grid.theta, grid.omega, indexing="ij")
     theta, omega = theta.ravel(), omega.ravel()
     rows = np.repeat(np.arange(theta.size), 4)
     matrices = []
-    for level in ACTIONS:
+    for level in levels:
         command = plant.discrete_command(level, theta)
         per_act = []
         for q in grid.act:
@@ -139,14 +159,16 @@ def transition_matrices(
     return matrices
 
 
-def actuator_weights(plant: Plant, grid: Grid, dt: float = CONTROL_DT) -> list[list[tuple[int, int, float]]]:
-    """For each action and actuator node j, where the actuator's torque is at the next step, as the
-    two nodes around it and the weight of the first: (j0, j1, w0)."""
+def actuator_weights(
+    plant: Plant, grid: Grid, dt: float = CONTROL_DT, levels: tuple[float, ...] = ACTIONS
+) -> list[list[tuple[int, int, float]]]:
+    """For each torque level and actuator node j, where the actuator's torque is at the next step, as
+    the two nodes around it and the weight of the first: (j0, j1, w0)."""
     if grid.n_act == 1:
-        return [[(0, 0, 1.0)] for _ in ACTIONS]
+        return [[(0, 0, 1.0)] for _ in levels]
     decay = math.exp(-dt / plant.actuator_lag)
     out = []
-    for level in ACTIONS:
+    for level in levels:
         u = level * plant.tau_max
         row = []
         for q in grid.act:
@@ -165,25 +187,28 @@ def solve(
     substeps: int = ANALYTIC_SUBSTEPS,
     horizon: int = HORIZON,
     progress: bool = True,
+    levels: int = len(ACTIONS),
 ) -> DPSolution:
-    """`horizon` sweeps of value iteration from the terminal cost (see the module docstring)."""
+    """`horizon` sweeps of value iteration from the terminal cost (see the module docstring), over
+    `levels` torques evenly spaced on [−τ_max, τ_max]."""
     from tqdm.auto import tqdm
 
     start = time.perf_counter()
-    matrices = transition_matrices(plant, grid, dt, substeps)
-    mixes = actuator_weights(plant, grid, dt)
+    torques = torque_levels(levels)
+    matrices = transition_matrices(plant, grid, dt, substeps, torques)
+    mixes = actuator_weights(plant, grid, dt, torques)
     n_act = grid.n_act
     theta = np.repeat(grid.theta, grid.n_omega)
     cost = ((theta - theta_ref) ** 2 * dt).astype(np.float32)
     if n_act == 1:
         # One stacked float32 matrix: a sweep is a single sparse product (memory-bound, so half the bytes).
         stacked = scipy.sparse.vstack([m[0] for m in matrices], format="csr").astype(np.float32)
-        ahead_of = lambda v: (stacked @ v[:, 0]).reshape(len(ACTIONS), -1, 1)  # noqa: E731
+        ahead_of = lambda v: (stacked @ v[:, 0]).reshape(levels, -1, 1)  # noqa: E731
     else:
         flat = [[m.astype(np.float32) for m in per_act] for per_act in matrices]
 
         def ahead_of(v: np.ndarray) -> np.ndarray:
-            out = np.empty((len(ACTIONS), v.shape[0], n_act), dtype=np.float32)
+            out = np.empty((levels, v.shape[0], n_act), dtype=np.float32)
             for a, (per_act, mix) in enumerate(zip(flat, mixes, strict=True)):
                 for j, (p, (j0, j1, w0)) in enumerate(zip(per_act, mix, strict=True)):
                     out[a, :, j] = p @ (w0 * v[:, j0] + (1.0 - w0) * v[:, j1])
@@ -195,47 +220,52 @@ def solve(
     changed = cost.size
     with tqdm(
         total=horizon,
-        desc=f"DP {grid.n_theta}x{grid.n_omega}" + (f"x{n_act}" if n_act > 1 else ""),
+        desc=f"DP {grid.n_theta}x{grid.n_omega}" + (f"x{n_act}" if n_act > 1 else "") + f", {levels} levels",
         unit="sweep",
         disable=not progress,
     ) as bar:
         for sweep in range(1, horizon + 1):
             ahead = ahead_of(value)  # P_a V for each action
-            value = np.minimum(np.minimum(ahead[0], ahead[1]), ahead[2])  # the stage cost is the same for all a
+            value = ahead.min(axis=0)  # the stage cost is the same for all a
             value += cost
             if sweep % 64 == 0 or sweep == horizon:  # argmin is as dear as the product: check rarely
                 greedy = ahead.argmin(axis=0).astype(np.int8)
                 changed, policy = int(np.count_nonzero(greedy != policy)), greedy
                 bar.set_postfix(changed=changed, refresh=False)
             bar.update()
-    shape = (len(ACTIONS), grid.n_theta, grid.n_omega) + ((n_act,) if n_act > 1 else ())
+    shape = (levels, grid.n_theta, grid.n_omega) + ((n_act,) if n_act > 1 else ())
     q = (ahead + cost).reshape(shape)
-    return DPSolution(q, grid, float(theta_ref), horizon, changed, time.perf_counter() - start)
+    return DPSolution(q, grid, float(theta_ref), horizon, changed, time.perf_counter() - start, torques)
 
 
 class DPController:
-    """Plays argmin_a Q_a(θ, ω[, q]), Q interpolated (the state is clamped into the grid). With lag
-    it follows the actuator's torque q from its own commands, as the plant's model says."""
+    """Plays argmin_a Q_a(θ, ω[, q]), Q interpolated (the state is clamped into the grid): the env's
+    discrete action, or with `continuous` (needed for more than three levels) that level's torque
+    [N m] at the plant's τ_max. With lag it follows the actuator's torque q from its own commands, as
+    the plant's model says."""
 
-    action_type = "discrete"
-
-    def __init__(self, solution: DPSolution, plant: Plant | None = None, dt: float = CONTROL_DT) -> None:
+    def __init__(
+        self, solution: DPSolution, plant: Plant | None = None, dt: float = CONTROL_DT, continuous: bool = False
+    ) -> None:
         self.solution = solution
+        if len(solution.levels) != len(ACTIONS) and not continuous:
+            raise ValueError(f"a DP of {len(solution.levels)} torque levels plays continuous torques, not 3 actions")
         lagged = solution.grid.n_act > 1
-        if lagged and plant is None:
-            raise ValueError("a DP solved with actuator lag needs the plant to follow the actuator")
+        if (lagged or continuous) and plant is None:
+            raise ValueError("a DP with actuator lag or continuous torques needs the plant (its τ_max)")
+        self.action_type = "continuous" if continuous else "discrete"
         self.decay = math.exp(-dt / plant.actuator_lag) if lagged else 0.0
-        self.tau_max = plant.tau_max if lagged else 0.0
+        self.tau_max = plant.tau_max if plant is not None else 0.0
         self.reset()
 
     def reset(self) -> None:
         self.act = 0.0
 
-    def __call__(self, theta: float, omega: float) -> int:
+    def __call__(self, theta: float, omega: float) -> int | float:
         action = int(np.argmin(_interpolate(self.solution.q, self.solution.grid, theta, omega, self.act)))
-        u = ACTIONS[action] * self.tau_max
+        u = self.solution.levels[action] * self.tau_max
         self.act = u + (self.act - u) * self.decay
-        return action
+        return u if self.action_type == "continuous" else action
 
 
 # -- the cache: one npz per cylinder, torque limit, target, grid and solver version ---------------
@@ -249,9 +279,11 @@ def cached_solve(
     horizon: int = HORIZON,
     progress: bool = True,
     directory: Path | None = None,
+    levels: int = len(ACTIONS),
 ) -> DPSolution:
     """The solution from the cache if there, else solved and stored (atomically)."""
     grid = default_grid(plant, theta0, theta_ref, shape)
+    torques = torque_levels(levels)
     key = {
         "version": CACHE_VERSION,
         "plant": plant.to_dict(),
@@ -261,13 +293,15 @@ def cached_solve(
         "substeps": substeps,
         "horizon": horizon,
     }
+    if levels != len(ACTIONS):
+        key["levels"] = levels  # only then: the three actions' tables keep their names
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     path = (directory or cache_dir()) / "dp" / f"dp-{digest}.npz"
     if path.is_file():
         with np.load(path, allow_pickle=False) as data:  # a cache may come from elsewhere: no pickles
             meta = json.loads(str(data["meta"]))
-            return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"])
-    solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress)
+            return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"], torques)
+    solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)
     meta = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
     write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(meta)))
     return solution

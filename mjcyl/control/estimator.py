@@ -29,7 +29,8 @@ class KalmanEstimator:
             raise ValueError(
                 f"sigma_theta must be > 0 rad (the filter weighs the measurement by it), got {sigma_theta}"
             )
-        self.plant = plant.replace(actuation="torque", magnet_angle=0.0, actuator_lag=0.0)  # the torque is the input
+        # the torque is the input
+        self.plant = plant.replace(actuation="torque", magnet_angle=0.0, actuator_lag=0.0, tau_rate_max=0.0)
         self.r, self.dt = sigma_theta**2, dt
         inertia = float(plant.cylinder.inertia(0.0))
         g = np.array([0.5 * dt * dt, dt]) / inertia  # a held torque's effect on (θ, θ̇) over the step
@@ -88,7 +89,8 @@ class Estimated:
         if not (isinstance(latency, int) and latency >= 0):
             raise ValueError(f"latency must be an int >= 0 control steps, got {latency!r}")
         self.controller, self.torque_of, self.estimator, self.latency = controller, torque_of, estimator, latency
-        self.plant = plant.replace(actuation="torque", magnet_angle=0.0, actuator_lag=0.0)  # the torque is the input
+        # the torque is the input
+        self.plant = plant.replace(actuation="torque", magnet_angle=0.0, actuator_lag=0.0, tau_rate_max=0.0)
         self.action_type = controller.action_type
         self.reset()
 

@@ -1,4 +1,4 @@
-"""Reading a DQN policy file without running anything in it.
+"""Reading a policy file (DQN, SAC, TD3 or PPO) without running anything in it.
 
 A stable-baselines3 zip holds `data` (JSON; what SB3 could not write as JSON, such as classes,
 spaces and schedules, is cloudpickled into it, marked ":serialized:"), `policy.pth` (the network
@@ -8,11 +8,12 @@ entries, so code that a file's author put in one runs on the machine that loads 
 `read_policy` reads only plain data: the JSON of `data`, never its serialized payloads (beside each
 of them SB3 writes readable copies of the fields, which say the network's architecture), and the
 weights through `torch.load(weights_only=True)`, which loads tensors and refuses anything else. It
-rebuilds the Q-network with SB3's own `QNetwork` class from an architecture it checks against what
-it knows how to build (an MLP of whitelisted activations on the flat observation or on
-mjcyl.training.features.TaskScaling), so the actions are those `DQN.load` would give, bit for bit.
-A file it cannot read that way is refused with a message naming `--trust-policy`, which loads it
-with `DQN.load` for a user who trusts its author.
+rebuilds the network with SB3's own classes (a DQN's `QNetwork`; SAC's, TD3's or PPO's whole
+policy) from an architecture it checks against what it knows how to build (MLPs of whitelisted
+activations on the flat observation or on mjcyl.training.features.TaskScaling, plain numbers and
+flags), so the actions are those SB3's load would give, bit for bit. The algorithm is the policy
+class's (PPO's is SB3's ActorCriticPolicy). A file it cannot read that way is refused with a
+message naming `--trust-policy`, which loads it with SB3 for a user who trusts its author.
 """
 
 from __future__ import annotations
@@ -37,6 +38,27 @@ TASK_SCALING = "<class 'mjcyl.training.features.TaskScaling'>"
 FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
 STRUCTURE_KEYS = {"net_arch", "activation_fn", "features_extractor_class", "features_extractor_kwargs"}
 IGNORED_KEYS = {"normalize_images", "optimizer_class", "optimizer_kwargs"}  # none changes the greedy action
+# policy class (module, __init__) -> algorithm, and the plain (number or flag) policy_kwargs each takes
+POLICY_CLASSES = {
+    ("stable_baselines3.dqn.policies", "DQNPolicy"): "dqn",
+    ("stable_baselines3.sac.policies", "SACPolicy"): "sac",
+    ("stable_baselines3.td3.policies", "TD3Policy"): "td3",
+    ("stable_baselines3.common.policies", "ActorCriticPolicy"): "ppo",
+}
+PLAIN_KEYS = {
+    "dqn": set(),
+    "sac": {"use_sde", "log_std_init", "use_expln", "clip_mean", "n_critics", "share_features_extractor"},
+    "td3": {"n_critics", "share_features_extractor"},
+    "ppo": {
+        "ortho_init",
+        "use_sde",
+        "log_std_init",
+        "full_std",
+        "use_expln",
+        "squash_output",
+        "share_features_extractor",
+    },
+}
 TRUST_HINT = "if you trust whoever made it, --trust-policy loads it with stable-baselines3 (which unpickles it)"
 
 
@@ -46,42 +68,42 @@ class UnsafePolicyError(ValueError):
 
 @dataclass(frozen=True)
 class PolicyFile:
-    """What a policy file says in plain data: the Q-network's shape and mjcyl's record of training."""
+    """What a policy file says in plain data: the algorithm, the network's shape and mjcyl's record
+    of training."""
 
-    net_arch: tuple[int, ...]
+    net_arch: tuple[int, ...] | dict
     activation: type[torch.nn.Module]
     features: str  # "flatten" or "task_scaling"
     features_kwargs: dict = field(default_factory=dict)
     observation_dim: int = 3
-    n_actions: int = 3
+    n_actions: int = 3  # DQN: the discrete actions; continuous: the action's size
     meta: dict = field(default_factory=dict)  # the `mjcyl` entry: task, backend, cylinder, config, seed
+    algo: str = "dqn"
+    plain: dict = field(default_factory=dict)  # the continuous policies' plain policy_kwargs
 
 
 class SafePolicy:
-    """What DQNController plays: `q_net` (SB3's QNetwork with the file's weights) and `mjcyl`."""
+    """What DQNController plays (`q_net`: SB3's QNetwork with the file's weights) or ActorController
+    (`policy`: SB3's SAC/TD3/PPO policy with them), and `mjcyl`."""
 
-    def __init__(self, q_net: torch.nn.Module, spec: PolicyFile) -> None:
-        self.q_net, self.spec, self.mjcyl = q_net, spec, dict(spec.meta)
+    def __init__(self, network: torch.nn.Module, spec: PolicyFile) -> None:
+        if spec.algo == "dqn":
+            self.q_net = network
+        else:
+            self.policy = network
+        self.spec, self.mjcyl = spec, dict(spec.meta)
+
+
+def read_spec(path: str | Path) -> PolicyFile:
+    """What the SB3 zip at `path` says of itself, read as plain data (its algorithm, network, record)."""
+    return _read(Path(path))[0]
 
 
 def read_policy(path: str | Path) -> SafePolicy:
-    """The DQN policy in the SB3 zip at `path`, read as plain data only (see the module's doc)."""
+    """The policy in the SB3 zip at `path`, read as plain data only (see the module's doc)."""
     path = Path(path)
     name = repr(str(path))
-    try:
-        archive = zipfile.ZipFile(path)
-    except zipfile.BadZipFile:
-        raise ValueError(f"{name} is not a stable-baselines3 DQN policy (not a zip file)") from None
-    with archive:
-        try:
-            data = json.loads(_member(archive, "data", name))
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            raise ValueError(f"{name} is not a stable-baselines3 DQN policy (its `data` is not JSON)") from None
-        try:
-            spec = policy_spec(data)
-        except UnsafePolicyError as error:
-            raise UnsafePolicyError(f"{name}: {error}") from None
-        weights = _member(archive, "policy.pth", name)
+    spec, weights = _read(path)
     try:
         state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
     except Exception as error:  # weights_only refuses anything but tensors (pickle.UnpicklingError, ...)
@@ -89,29 +111,61 @@ def read_policy(path: str | Path) -> SafePolicy:
         raise UnsafePolicyError(f"{name}: policy.pth holds more than plain weights ({reason}); {TRUST_HINT}") from None
     if not (isinstance(state, dict) and all(isinstance(v, torch.Tensor) for v in state.values())):
         raise UnsafePolicyError(f"{name}: policy.pth is not a table of weights; {TRUST_HINT}")
-    return SafePolicy(build_q_network(spec, state, path), spec)
+    build = build_q_network if spec.algo == "dqn" else build_policy
+    return SafePolicy(build(spec, state, path), spec)
+
+
+def _read(path: Path) -> tuple[PolicyFile, bytes]:
+    name = repr(str(path))
+    try:
+        archive = zipfile.ZipFile(path)
+    except zipfile.BadZipFile:
+        raise ValueError(f"{name} is not a stable-baselines3 policy (not a zip file)") from None
+    with archive:
+        try:
+            data = json.loads(_member(archive, "data", name))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise ValueError(f"{name} is not a stable-baselines3 policy (its `data` is not JSON)") from None
+        try:
+            spec = policy_spec(data)
+        except UnsafePolicyError as error:
+            raise UnsafePolicyError(f"{name}: {error}") from None
+        return spec, _member(archive, "policy.pth", name)
 
 
 def policy_spec(data: dict) -> PolicyFile:
-    """The architecture and metadata in the plain fields of an SB3 zip's `data`."""
+    """The algorithm, architecture and metadata in the plain fields of an SB3 zip's `data`."""
     policy_class = data.get("policy_class")
-    if not (isinstance(policy_class, dict) and policy_class.get("__module__") == "stable_baselines3.dqn.policies"):
+    module = policy_class.get("__module__") if isinstance(policy_class, dict) else None
+    init = str(policy_class.get("__init__", "")) if isinstance(policy_class, dict) else ""
+    known = [algo for (m, cls), algo in POLICY_CLASSES.items() if m == module]
+    if not known:
         raise UnsafePolicyError(
-            f"not a stable-baselines3 DQN policy (policy_class {_brief(policy_class)}); {TRUST_HINT}"
+            f"not a stable-baselines3 DQN, SAC, TD3 or PPO policy (policy_class {_brief(policy_class)}); {TRUST_HINT}"
         )
-    if not str(policy_class.get("__init__", "")).startswith("<function DQNPolicy.__init__"):
-        raise UnsafePolicyError(f"a DQN policy class other than MlpPolicy; {TRUST_HINT}")
+    classes = POLICY_CLASSES.items()
+    algo = next((a for (m, cls), a in classes if m == module and init.startswith(f"<function {cls}.")), None)
+    if algo is None:
+        raise UnsafePolicyError(f"a {known[0].upper()} policy class other than MlpPolicy; {TRUST_HINT}")
     observation, action = data.get("observation_space") or {}, data.get("action_space") or {}
     if observation.get(":type:") != "<class 'gymnasium.spaces.box.Box'>" or len(observation.get("_shape", [])) != 1:
         raise UnsafePolicyError(f"the observation space is not a flat Box ({_brief(observation)}); {TRUST_HINT}")
-    if action.get(":type:") != "<class 'gymnasium.spaces.discrete.Discrete'>":
+    if algo == "dqn" and action.get(":type:") != "<class 'gymnasium.spaces.discrete.Discrete'>":
         raise UnsafePolicyError(f"the action space is not Discrete ({_brief(action)}); {TRUST_HINT}")
+    if algo != "dqn" and not _unit_box(action):
+        raise UnsafePolicyError(f"the action space is not Box(-1, 1, (1,)) ({_brief(action)}); {TRUST_HINT}")
     kwargs = {k: v for k, v in (data.get("policy_kwargs") or {}).items() if not k.startswith(":")}
-    unknown = set(kwargs) - STRUCTURE_KEYS - IGNORED_KEYS
+    unknown = set(kwargs) - STRUCTURE_KEYS - IGNORED_KEYS - PLAIN_KEYS[algo]
     if unknown:
         raise UnsafePolicyError(f"policy_kwargs {sorted(unknown)} are not read safely here; {TRUST_HINT}")
-    net_arch = kwargs.get("net_arch", [64, 64])
-    if not (isinstance(net_arch, list) and all(isinstance(n, int) and 0 < n <= 65536 for n in net_arch)):
+    plain = {k: v for k, v in kwargs.items() if k in PLAIN_KEYS[algo]}
+    if not all(isinstance(v, bool) or _finite(v) for v in plain.values()):
+        raise UnsafePolicyError(f"policy_kwargs {plain!r} are not plain numbers and flags; {TRUST_HINT}")
+    net_arch = kwargs.get("net_arch", {"sac": [256, 256], "td3": [400, 300]}.get(algo, [64, 64]))  # SB3 defaults
+    parts = net_arch.values() if isinstance(net_arch, dict) and algo != "dqn" else [net_arch]
+    heads = {"sac": {"pi", "qf"}, "td3": {"pi", "qf"}, "ppo": {"pi", "vf"}}.get(algo, set())
+    widths = all(isinstance(p, list) and all(isinstance(n, int) and 0 < n <= 65536 for n in p) for p in parts)
+    if not widths or (isinstance(net_arch, dict) and set(net_arch) != heads):
         raise UnsafePolicyError(f"net_arch {net_arch!r} is not a list of layer widths; {TRUST_HINT}")
     activation = ACTIVATIONS.get(kwargs.get("activation_fn", "<class 'torch.nn.modules.activation.ReLU'>"))
     if activation is None:
@@ -133,13 +187,15 @@ def policy_spec(data: dict) -> PolicyFile:
         raise UnsafePolicyError(f"features extractor {extractor!r} is not one read safely here; {TRUST_HINT}")
     meta = data.get("mjcyl")
     return PolicyFile(
-        net_arch=tuple(net_arch),
+        net_arch=tuple(net_arch) if isinstance(net_arch, list) else dict(net_arch),
         activation=activation,
         features=features,
         features_kwargs=dict(features_kwargs),
         observation_dim=int(observation["_shape"][0]),
-        n_actions=_int(action.get("n")),
+        n_actions=_int(action.get("n")) if algo == "dqn" else 1,
         meta=meta if isinstance(meta, dict) else {},
+        algo=algo,
+        plain=plain,
     )
 
 
@@ -173,11 +229,45 @@ def build_q_network(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Mod
     return q_net
 
 
+def build_policy(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Module:
+    """SB3's SAC, TD3 or PPO policy of that shape with the file's weights, for inference."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
+
+    from mjcyl.training.features import TaskScaling
+
+    space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
+    actions = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    cls = {"sac": SACPolicy, "td3": TD3Policy, "ppo": ActorCriticPolicy}[spec.algo]
+    arch = spec.net_arch
+    net_arch = list(arch) if isinstance(arch, tuple) else {k: list(v) for k, v in arch.items()}
+    extractor = {}
+    if spec.features == "task_scaling":
+        extractor = {"features_extractor_class": TaskScaling, "features_extractor_kwargs": dict(spec.features_kwargs)}
+    policy = cls(
+        space, actions, lambda _: 0.0, net_arch=net_arch, activation_fn=spec.activation, **extractor, **spec.plain
+    )
+    try:
+        policy.load_state_dict(weights, strict=True)
+    except RuntimeError as error:
+        raise ValueError(f"{str(path)!r}: its weights do not fit the network it describes ({error})") from None
+    policy.set_training_mode(False)
+    policy.requires_grad_(False)
+    return policy
+
+
+def _unit_box(space: dict) -> bool:
+    """An SB3 `data` entry that describes Box(−1, 1, (1,)): the continuous policies' torque in τ_max."""
+    box = space.get(":type:") == "<class 'gymnasium.spaces.box.Box'>" and space.get("_shape") == [1]
+    return box and str(space.get("low")).strip() == "[-1.]" and str(space.get("high")).strip() == "[1.]"
+
+
 def _member(archive: zipfile.ZipFile, member: str, name: str) -> bytes:
     try:
         info = archive.getinfo(member)
     except KeyError:
-        raise ValueError(f"{name} is not a stable-baselines3 DQN policy (no {member!r} in the zip)") from None
+        raise ValueError(f"{name} is not a stable-baselines3 policy (no {member!r} in the zip)") from None
     if info.file_size > MAX_MEMBER_BYTES:
         raise ValueError(f"{name}: its {member!r} is {info.file_size / 2**20:.0f} MB, more than a policy can be")
     return archive.read(member)

@@ -103,7 +103,13 @@ def trajectory(record: dict, backend: str):
     from mjcyl.trajectory import Trajectory
 
     arrays, metrics = record["trajectories"][backend], record["evaluations"][backend]
-    return Trajectory(**arrays, theta_ref=metrics["theta_ref"], theta0=metrics["theta0"], diverged=metrics["diverged"])
+    return Trajectory(
+        **arrays,
+        theta_ref=metrics["theta_ref"],
+        theta0=metrics["theta0"],
+        tau_max=metrics["tau_max"],
+        diverged=metrics["diverged"],
+    )
 
 
 def load_cell(path: Path, trajectories: bool = True) -> dict:

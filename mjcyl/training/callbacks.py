@@ -1,5 +1,5 @@
-"""What runs alongside SB3's DQN: the paper's ε schedule, the episode log, evaluation with best-model
-selection and early stop, and atomic checkpoints for --resume.
+"""What runs alongside SB3's learner: the paper's ε schedule (DQN), the episode log, evaluation with
+best-model selection and early stop, and atomic checkpoints for --resume.
 
 SB3 calls each callback once per `step()` of the vectorized env, i.e. every n_envs transitions, so
 all frequencies here are in env steps (`num_timesteps`), never in callback calls.
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from mjcyl.control.dqn import DQNController
+from mjcyl.control.trained import make_policy_controller, policy_actions
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.files import sign, signed, write_atomic
 from mjcyl.paper import beats_paper_rl
@@ -62,15 +62,15 @@ def save_atomic(model, path: Path) -> None:
 
 class EpisodeLog(BaseCallback):
     """One CSV row per finished episode (its return and mean reward in the env's own reward units, its
-    length, ε, and the latest evaluation if one ran since the last row; all evaluations are in the
-    Evaluation callback's own CSV), the paper's ε per episode, a
+    length, ε (DQN; blank for the others), and the latest evaluation if one ran since the last row;
+    all evaluations are in the Evaluation callback's own CSV), the paper's ε per episode, a
     progress bar, and — for `select="reward"` — best.zip: the model at the end of the training episode
     with the highest mean reward, as the paper keeps."""
 
     def __init__(
         self,
         path: Path,
-        epsilon: EpisodeEpsilon,
+        epsilon: EpisodeEpsilon | None,
         reward_scale: float,
         total: int,
         best_path: Path | None = None,
@@ -80,6 +80,7 @@ class EpisodeLog(BaseCallback):
         self.path, self.epsilon, self.reward_scale = path, epsilon, reward_scale
         self.total, self.best_path, self.progress = total, best_path, progress
         self.best_reward = -np.inf
+        self.episodes = 0
         self.pending_eval: dict | None = None
         self.elapsed = 0.0  # wall seconds of training, over resumes
         self._recent: deque[float] = deque(maxlen=20)
@@ -107,11 +108,13 @@ class EpisodeLog(BaseCallback):
         self.elapsed = time.perf_counter() - self._start
         ended = np.flatnonzero(self.locals["dones"])
         for i in ended:
-            self.epsilon.episodes += 1
+            self.episodes += 1
+            if self.epsilon is not None:
+                self.epsilon.episodes = self.episodes
             mean = self._return[i] / self._length[i]
             self._recent.append(mean)
-            row = [self.epsilon.episodes, self.num_timesteps, f"{self.elapsed:.2f}", f"{self._return[i]:.6g}"]
-            row += [f"{mean:.6g}", int(self._length[i]), f"{self.epsilon.value:.5f}"]
+            row = [self.episodes, self.num_timesteps, f"{self.elapsed:.2f}", f"{self._return[i]:.6g}"]
+            row += [f"{mean:.6g}", int(self._length[i]), f"{self.epsilon.value:.5f}" if self.epsilon else ""]
             evaluation, self.pending_eval = self.pending_eval or {}, None
             row += [_cell(evaluation.get(name)) for name in EVAL_COLUMNS]
             self._csv.writerow(row)
@@ -123,12 +126,8 @@ class EpisodeLog(BaseCallback):
             self._file.flush()  # whole rows on disk, so a checkpoint never names rows that were lost
         self._bar.update(self.num_timesteps - self._bar.n)
         if self._recent:
-            self._bar.set_postfix(
-                episodes=self.epsilon.episodes,
-                reward=f"{np.mean(self._recent):.3g}",
-                eps=f"{self.epsilon.value:.3f}",
-                refresh=False,
-            )
+            eps = {"eps": f"{self.epsilon.value:.3f}"} if self.epsilon is not None else {}
+            self._bar.set_postfix(episodes=self.episodes, reward=f"{np.mean(self._recent):.3g}", **eps, refresh=False)
         return True
 
     def _on_training_end(self) -> None:
@@ -150,11 +149,14 @@ class EpisodeLog(BaseCallback):
             tqdm.write(line)
 
     def state(self) -> dict:
-        return {"best_reward": self.best_reward, "elapsed": self.elapsed, "episodes": self.epsilon.episodes}
+        return {"best_reward": self.best_reward, "elapsed": self.elapsed, "episodes": self.episodes}
 
     def restore(self, state: dict, timesteps: int) -> None:
-        """Take the state saved with a checkpoint at `timesteps`, and drop log rows written after it."""
-        self.best_reward, self.elapsed = state["best_reward"], state["elapsed"]
+        """Take the state saved with a checkpoint at `timesteps` (and DQN's ε with its episode
+        count), and drop log rows written after it."""
+        self.best_reward, self.elapsed, self.episodes = state["best_reward"], state["elapsed"], state["episodes"]
+        if self.epsilon is not None:
+            self.epsilon.episodes = self.episodes
         truncate_csv(self.path, timesteps)
 
 
@@ -227,7 +229,7 @@ class Evaluation(BaseCallback):
 
     def evaluate(self) -> dict:
         env = EllipticCylinderEnv(**self.env_kwargs)
-        metrics = rollout(env, DQNController(self.model, env.theta_ref)).metrics()
+        metrics = rollout(env, make_policy_controller(self.model, env.theta_ref, env.tau_max)).metrics()
         c = env.cylinder
         metrics["beats_paper"] = beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
         return metrics
@@ -280,8 +282,6 @@ class SensorEvaluation(Evaluation):
     SEED = 12345  # not the lab set's (mjcyl.robustness.LAB.seed)
 
     def evaluate(self) -> dict:
-        import torch
-
         from mjcyl.metrics import episode_metrics
         from mjcyl.timing import CONTROL_DT
         from mjcyl.vec_env import AnalyticVectorEnv
@@ -289,15 +289,18 @@ class SensorEvaluation(Evaluation):
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
         theta, tau = [info["theta"]], []
+        continuous = env.action_type == "continuous"
         for _ in range(env.episode_steps):
-            with torch.no_grad():
-                actions = self.model.q_net(torch.as_tensor(obs)).argmax(dim=1).numpy()
+            actions = policy_actions(self.model, obs)
+            if continuous:  # in τ_max: each cylinder's own
+                actions = (actions * env.plant.tau_max).reshape(env.num_envs, 1)
             obs, _, _, _, info = env.step(actions)
             theta.append(info["theta"])
             tau.append(info["tau"])
         theta, tau = np.array(theta), np.array(tau)
         each = [
-            episode_metrics(theta[:, i], tau[:, i], env.theta_ref, env.theta0, CONTROL_DT) for i in range(env.num_envs)
+            episode_metrics(theta[:, i], tau[:, i], env.theta_ref, env.theta0, CONTROL_DT, env.plants[i].tau_max)
+            for i in range(env.num_envs)
         ]
         settling = [m["settling_time"] for m in each]
         held = all(t is not None for t in settling)
@@ -331,7 +334,8 @@ class Checkpoint(BaseCallback):
         folder = self.directory / f"ckpt-{self.num_timesteps:012d}"
         folder.mkdir(parents=True, exist_ok=True)
         self.model.save(folder / "model.zip")
-        self.model.save_replay_buffer(folder / "replay.pkl")
+        if hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
+            self.model.save_replay_buffer(folder / "replay.pkl")
         state = {name: part.state() for name, part in self.parts.items()}
         state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last)
         state["signature"] = sign(_pickled(folder))  # --resume unpickles these only if it checks
@@ -366,8 +370,9 @@ class UntrustedFileError(ValueError):
 
 
 def _pickled(folder: Path) -> dict[str, Path]:
-    """The files of a checkpoint that only pickle reads."""
-    return {"model.zip": folder / "model.zip", "replay.pkl": folder / "replay.pkl"}
+    """The files of a checkpoint that only pickle reads (PPO's has no replay buffer)."""
+    files = {"model.zip": folder / "model.zip", "replay.pkl": folder / "replay.pkl"}
+    return {name: path for name, path in files.items() if name == "model.zip" or path.is_file()}
 
 
 def truncate_csv(path: Path, timesteps: int) -> None:

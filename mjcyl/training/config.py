@@ -1,4 +1,5 @@
-"""Training configurations as data: the paper's DQN exactly, and `fast`, our default.
+"""Training configurations as data: the paper's DQN exactly, `fast` (our default DQN), `robust`,
+and a `fast` config per continuous-action algorithm (`sac`, `td3`, `ppo`).
 
 Each value says where it came from: "paper" (Section 4-5 of Marczewski et al.), "chosen" (the paper
 is silent; our pick, with why), or "measured" (docs/training.md has the study behind it).
@@ -10,6 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mjcyl.control.trained import ALGORITHMS
 from mjcyl.robustness import LAB
 from mjcyl.training.features import INPUTS
 
@@ -29,18 +31,18 @@ class TrainConfig:
     net_arch: tuple[int, ...]  # hidden layers of the Q-network (ReLU)
     inputs: str  # what the network sees (mjcyl.training.features): "raw" observation, "scaled"
     # ((θ − θ_ref)/|θ_ref − θ0|, ω/ω_scale), or "switching": scaled plus the time-optimal switching function
-    # -- DQN ---------------------------------------------------------------------------------
+    # -- the learner (SB3's arguments of these names; DQN's, and the off-policy SAC/TD3's) --------
     learning_rate: float  # Adam
     gamma: float  # discount
-    batch_size: int  # transitions per gradient step
-    buffer_size: int  # replay buffer capacity (transitions)
-    learning_starts: int  # env steps of random play before the first update
-    train_freq: int  # vector steps between updates
-    gradient_steps: int  # gradient steps per update
-    n_steps: int  # n-step returns
-    target_update_interval: int  # env steps between target-network updates
-    tau: float  # target update: θ' ← τ θ + (1 − τ) θ' (1: hard copy)
-    # -- exploration: ε ← max(eps_min, eps_decay · ε) after each finished episode -----------------
+    batch_size: int  # transitions per gradient step (PPO: per minibatch)
+    buffer_size: int  # replay buffer capacity (transitions; not PPO)
+    learning_starts: int  # env steps of random play before the first update (not PPO)
+    train_freq: int  # vector steps between updates (not PPO)
+    gradient_steps: int  # gradient steps per update (not PPO)
+    n_steps: int  # n-step returns (not PPO: its rollout is rollout_steps)
+    target_update_interval: int  # env steps between target-network updates (DQN; SAC: gradient steps)
+    tau: float  # target update: θ' ← τ θ + (1 − τ) θ' (1: hard copy; not PPO)
+    # -- DQN's exploration: ε ← max(eps_min, eps_decay · ε) after each finished episode ------------
     eps_start: float
     eps_min: float
     eps_decay: float
@@ -58,10 +60,29 @@ class TrainConfig:
     latency: int = 0  # control steps the training sensor's reading lags
     previous_action: bool = False  # the last action's torque (in τ_max) as a fourth input
     eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
+    # -- the algorithm: "dqn" (the three actions) or "sac", "td3", "ppo" (a torque in τ_max, Box(−1, 1)) --
+    algo: str = "dqn"
+    action_penalty: float = 0.0  # reward −= this · |a_k − a_(k−1)| (actions in τ_max), in reward units
+    ent_coef: str = "auto"  # SAC: the entropy weight, "auto" (learned), "auto_X" (learned from X) or X
+    target_entropy: float = -1.0  # SAC: what "auto" steers the policy's entropy to (SB3: −dim(action))
+    use_sde: bool = False  # SAC, PPO: state-dependent exploration noise (gSDE) instead of per step
+    log_std_init: float = 0.0  # SAC (with gSDE), PPO: the exploration noise's initial log σ
+    action_noise: float = 0.1  # TD3: σ of the Gaussian noise added to each action (in τ_max)
+    policy_delay: int = 2  # TD3: critic updates per actor update
+    target_policy_noise: float = 0.2  # TD3: σ of the smoothing noise on the target action
+    target_noise_clip: float = 0.5  # TD3: that noise's clip
+    rollout_steps: int = 2048  # PPO: steps per env between updates (SB3's n_steps)
+    n_epochs: int = 10  # PPO: passes over each rollout
+    gae_lambda: float = 0.95  # PPO: GAE's λ
+    clip_range: float = 0.2  # PPO: the policy ratio's clip
 
     def __post_init__(self) -> None:
         if self.inputs not in INPUTS:
             raise ValueError(f"unknown inputs {self.inputs!r}; valid: {list(INPUTS)}")
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"unknown algo {self.algo!r}; valid: {list(ALGORITHMS)}")
+        if self.action_penalty and self.algo == "dqn":
+            raise ValueError("action_penalty is for the continuous algorithms (sac, td3, ppo)")
 
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
@@ -172,7 +193,34 @@ ROBUST = FAST.replace(
     eval_cylinders=16,  # measured: best.zip on 16 held-out cylinders with the sensor, not the nominal one
 )
 
-CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST)}
+# -- continuous torque: each algorithm's fast config (docs/training.md has the study behind them) ------
+SAC = FAST.replace(
+    name="sac",
+    algo="sac",
+    learning_rate=3e-4,  # chosen: SB3's (and the SAC paper's)
+    tau=0.005,  # chosen: SB3's Polyak averaging
+    target_update_interval=1,  # chosen: SB3's, every gradient step
+)
+
+TD3 = FAST.replace(
+    name="td3",
+    algo="td3",
+    learning_rate=1e-3,  # chosen: SB3's
+    tau=0.005,  # chosen: SB3's
+)
+
+PPO = FAST.replace(
+    name="ppo",
+    algo="ppo",
+    n_envs=64,  # chosen: the env is nearly free; PPO's batch is n_envs x rollout_steps
+    net_arch=(64, 64),  # chosen: SB3's
+    learning_rate=3e-4,  # chosen: SB3's
+    batch_size=4096,  # chosen: minibatches of a 16 k rollout
+    rollout_steps=256,  # chosen: one training episode per env per rollout
+    log_std_init=-1.0,  # chosen: σ 0.37 τ_max to start
+)
+
+CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, PPO)}
 
 
 def get_config(name: str) -> TrainConfig:

@@ -1,4 +1,5 @@
-"""`mjcyl train`: one DQN per task with stable-baselines3, in a run folder that can be resumed.
+"""`mjcyl train`: one policy per task with stable-baselines3 (DQN on the three actions, or SAC, TD3
+or PPO on a continuous torque in units of τ_max), in a run folder that can be resumed.
 
 DIR/ holds best.zip, final.zip, log.csv (a row per episode), eval.csv (a row per evaluation),
 tb/ (TensorBoard), curve.png,
@@ -16,12 +17,13 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import CallbackList
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecMonitor
 
 from analytic import Plant
 from mjcyl.control.dp import speed_scale
+from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default
 from mjcyl.tasks import get_task
@@ -38,6 +40,37 @@ from mjcyl.training.callbacks import (
 from mjcyl.training.config import FAST, TrainConfig
 from mjcyl.training.features import TaskScaling
 from mjcyl.vec_env import AnalyticVecEnv, Starts
+
+
+class TorqueUnits(VecEnvWrapper):
+    """The continuous algorithms' action: a torque in units of each env's τ_max, Box(−1, 1) (what
+    their policies put out, and the scale PPO's Gaussian needs), with the reward less
+    `penalty` · |a_k − a_(k−1)| (in the env's reward units, before `reward_scale`; a_(−1) = 0 at a start)."""
+
+    def __init__(self, venv: VecEnv, penalty: float = 0.0, reward_scale: float = 1.0) -> None:
+        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), np.float32))
+        self.penalty, self.reward_scale = penalty, reward_scale
+        self.last = np.zeros(venv.num_envs)
+
+    def tau_max(self) -> np.ndarray | float:
+        if isinstance(self.venv, AnalyticVecEnv):
+            return self.venv.env.plant.tau_max  # each env's this episode (an array with ranges)
+        return np.array(self.venv.get_attr("tau_max"))
+
+    def reset(self) -> np.ndarray:
+        self.last[:] = 0.0
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0)
+        self.venv.step_async((self.actions * self.tau_max()).reshape(self.num_envs, 1))
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        if self.penalty:
+            rewards = rewards - (self.reward_scale * self.penalty * np.abs(self.actions - self.last)).astype(np.float32)
+        self.last = np.where(dones, 0.0, self.actions)
+        return obs, rewards, dones, infos
 
 
 def default_run_dir(task: str, backend: str, config: TrainConfig, seed: int) -> Path:
@@ -81,11 +114,13 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
     """The training envs: N analytic envs in one numpy call, else (MuJoCo, or a single env, where the
     scalar analytic env is about 20x faster than numpy on arrays of one) N envs in a DummyVecEnv."""
     region = starts(config, task, plant)
+    action_type = "discrete" if config.algo == "dqn" else "continuous"
     if backend == "analytic" and config.n_envs > 1:
         venv = AnalyticVecEnv(
             config.n_envs,
             task,
             plant,
+            action_type=action_type,
             reward=config.reward,
             episode_steps=config.episode_steps,
             starts=region,
@@ -101,11 +136,18 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
-                task=task, backend=backend, plant=plant, reward=config.reward, episode_steps=config.episode_steps
+                task=task,
+                backend=backend,
+                plant=plant,
+                reward=config.reward,
+                episode_steps=config.episode_steps,
+                action_type=action_type,
             )
             return TrainingStarts(env, region, config.reward_floor, config.reward_scale)
 
         venv = DummyVecEnv([one] * config.n_envs)
+    if config.algo != "dqn":
+        venv = TorqueUnits(venv, config.action_penalty, config.reward_scale)
     return VecMonitor(venv)
 
 
@@ -119,7 +161,8 @@ def sensor_kwargs(config: TrainConfig) -> dict:
     }
 
 
-def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None) -> DQN:
+def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None):
+    """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.training.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
     if config.inputs != "raw":
         spec = get_task(task)
@@ -133,23 +176,62 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
         }
         if config.previous_action:
             policy_kwargs["features_extractor_kwargs"]["extra"] = 1
-    model = DQN(
-        "MlpPolicy",
-        venv,
-        learning_rate=config.learning_rate,
-        buffer_size=config.buffer_size,
-        learning_starts=config.learning_starts,
-        batch_size=config.batch_size,
-        tau=config.tau,
-        gamma=config.gamma,
-        train_freq=config.train_freq,
-        gradient_steps=config.gradient_steps,
-        n_steps=config.n_steps,
-        target_update_interval=config.target_update_interval,
-        policy_kwargs=policy_kwargs,
-        tensorboard_log=str(tb) if tb else None,
-        seed=seed,
-        device="cpu",
+    common = {
+        "learning_rate": config.learning_rate,
+        "gamma": config.gamma,
+        "batch_size": config.batch_size,
+        "policy_kwargs": policy_kwargs,
+        "tensorboard_log": str(tb) if tb else None,
+        "seed": seed,
+        "device": "cpu",
+    }
+    if config.algo == "ppo":
+        policy_kwargs["log_std_init"] = config.log_std_init
+        return algorithm_class("ppo")(
+            "MlpPolicy",
+            venv,
+            n_steps=config.rollout_steps,
+            n_epochs=config.n_epochs,
+            gae_lambda=config.gae_lambda,
+            clip_range=config.clip_range,
+            use_sde=config.use_sde,
+            **common,
+        )
+    off_policy = {
+        "buffer_size": config.buffer_size,
+        "learning_starts": config.learning_starts,
+        "tau": config.tau,
+        "train_freq": config.train_freq,
+        "gradient_steps": config.gradient_steps,
+        "n_steps": config.n_steps,
+    }
+    if config.algo == "sac":
+        if config.use_sde:
+            policy_kwargs["log_std_init"] = config.log_std_init
+        return algorithm_class("sac")(
+            "MlpPolicy",
+            venv,
+            ent_coef=config.ent_coef,
+            target_entropy=config.target_entropy,
+            target_update_interval=config.target_update_interval,
+            use_sde=config.use_sde,
+            **off_policy,
+            **common,
+        )
+    if config.algo == "td3":
+        noise = NormalActionNoise(np.zeros(1), np.full(1, config.action_noise)) if config.action_noise else None
+        return algorithm_class("td3")(
+            "MlpPolicy",
+            venv,
+            action_noise=noise,
+            policy_delay=config.policy_delay,
+            target_policy_noise=config.target_policy_noise,
+            target_noise_clip=config.target_noise_clip,
+            **off_policy,
+            **common,
+        )
+    model = algorithm_class("dqn")(
+        "MlpPolicy", venv, target_update_interval=config.target_update_interval, **off_policy, **common
     )
     model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
     return model
@@ -168,8 +250,9 @@ def train(
     plant: Plant | None = None,
     **parameters,
 ) -> dict:
-    """Train a DQN on `task` for `plant` (default the ideal one; `parameters` replace its values by
-    name, as the env's) and return a summary (also written to DIR/summary.json). With `resume`, go
+    """Train the config's algorithm (DQN by default) on `task` for `plant` (default the ideal one;
+    `parameters` replace its values by name, as the env's) and return a summary (also written to
+    DIR/summary.json). With `resume`, go
     on from the checkpoint in `out`, which is unpickled: it must be one this user's mjcyl wrote
     (signed), unless `trust_checkpoint`."""
     config = config or FAST
@@ -214,24 +297,42 @@ def train(
     else:
         # replay_buffer_class None: SB3 sets up the n-step buffer from n_steps again (load_replay_buffer
         # then brings back its contents); the saved class would make it warn that n_steps is ignored
-        custom = {"replay_buffer_class": None}
-        model = DQN.load(checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom)
-        model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
-        model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
-        model.exploration_schedule.episodes = checkpoint["log"]["episodes"]  # load() reinstalls SB3's own
-    model.mjcyl = {"task": task, "backend": backend, "plant": plant.to_dict(), "config": config.name, "seed": seed}
+        off_policy = config.algo != "ppo"
+        custom = {"replay_buffer_class": None} if off_policy else {}
+        model = algorithm_class(config.algo).load(
+            checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom
+        )
+        if off_policy:
+            model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
+        if config.algo == "dqn":
+            model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+    model.mjcyl = {
+        "algo": config.algo,
+        "task": task,
+        "backend": backend,
+        "plant": plant.to_dict(),
+        "config": config.name,
+        "seed": seed,
+    }
 
-    epsilon = model.exploration_schedule
+    epsilon = model.exploration_schedule if config.algo == "dqn" else None
     select_reward = config.select == "reward"
     log = EpisodeLog(
         out / "log.csv", epsilon, config.reward_scale, timesteps, out / "best.zip" if select_reward else None, progress
     )
     callbacks: dict = {"log": log}
     if not select_reward:
-        eval_kwargs = {"task": task, "backend": backend, "plant": plant}
+        action_type = "discrete" if config.algo == "dqn" else "continuous"
+        eval_kwargs = {"task": task, "backend": backend, "plant": plant, "action_type": action_type}
         rule = StoppingRule(config.patience, config.min_gain)
         if config.eval_cylinders > 0:
-            eval_kwargs = {"num_envs": config.eval_cylinders, "task": task, "plant": plant, **sensor_kwargs(config)}
+            eval_kwargs = {
+                "num_envs": config.eval_cylinders,
+                "task": task,
+                "plant": plant,
+                "action_type": action_type,
+                **sensor_kwargs(config),
+            }
             callbacks["evaluation"] = SensorEvaluation(
                 eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
             )
@@ -241,7 +342,7 @@ def train(
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
-        log.restore(checkpoint["log"], checkpoint["timesteps"])
+        log.restore(checkpoint["log"], checkpoint["timesteps"])  # with the episode count (and so DQN's ε)
         if "evaluation" in callbacks:
             callbacks["evaluation"].restore(checkpoint["evaluation"], checkpoint["timesteps"])
         keeper.last = checkpoint["checkpoint_last"]
@@ -252,7 +353,7 @@ def train(
             total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
             callback=CallbackList([*callbacks.values(), keeper]),
             reset_num_timesteps=checkpoint is None,
-            tb_log_name="dqn",
+            tb_log_name=config.algo,
         )
     finally:
         log.close()  # the bar's line ends before anything else is printed, also when learn() raised
@@ -263,13 +364,17 @@ def train(
     from mjcyl import plots
 
     plots.training_curve(
-        out / "log.csv", out / "eval.csv", out / "curve.png", f"DQN {config.name} on {task} ({backend}), seed {seed}"
+        out / "log.csv",
+        out / "eval.csv",
+        out / "curve.png",
+        f"{config.algo.upper()} {config.name} on {task} ({backend}), seed {seed}",
     )
     summary = {
         **{k: run[k] for k in ("task", "backend", "seed")},
+        "algo": config.algo,
         "config": config.name,
         "timesteps": model.num_timesteps,
-        "episodes": epsilon.episodes,
+        "episodes": log.episodes,
         "wall_s": round(log.elapsed, 2),
         "this_session_s": round(seconds, 2),
         "steps_per_s": round((model.num_timesteps - (checkpoint or {}).get("timesteps", 0)) / seconds, 1),

@@ -1,0 +1,172 @@
+"""Trained stable-baselines3 policies as controllers: a DQN (three actions) or a continuous-torque
+actor (SAC, TD3, PPO), with a check of what each was trained for.
+
+Policies written by `mjcyl train` carry a `mjcyl` attribute (saved inside the zip by SB3, as plain
+JSON, with the model's other attributes): the algorithm, task, backend, cylinder and config they were
+trained with. A policy file is read as plain data (mjcyl.control.policy_file), never unpickled,
+unless the caller trusts it (`trust=True`, the CLI's --trust-policy): then stable-baselines3's load.
+The algorithm is read from the file (its policy class), so one loader serves all four.
+"""
+
+from __future__ import annotations
+
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mjcyl.control.policy_file import read_policy, read_spec
+
+ALGORITHMS = ("dqn", "sac", "td3", "ppo")
+CONTINUOUS = ("sac", "td3", "ppo")  # actions: a torque in τ_max, Box(−1, 1)
+# Loaded over what a policy zip says about training, so loading sets up no replay buffer.
+INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_steps": 1, "buffer_size": 1}
+
+# mjcyl/policies/<task>.zip (the ideal plant's DQN), <task>-robust.zip (the lab's DQN), <task>-<algo>.zip
+SHIPPED = (None, "robust", *CONTINUOUS)
+
+
+def shipped_policy(task: str, variant: str | None = None) -> Path:
+    """The policy shipped in the package for `task`: mjcyl/policies/<task>.zip, the DQN trained on
+    the ideal plant; variant "robust": <task>-robust.zip, the DQN trained under the lab set's
+    randomization; "sac" | "td3" | "ppo": <task>-<algo>.zip, that algorithm's continuous policy
+    (shipped for the algorithm that did best on the task)."""
+    if variant not in SHIPPED:
+        raise ValueError(f"unknown shipped policy {variant!r}; valid: none, {', '.join(map(repr, SHIPPED[1:]))}")
+    name = f"{task}.zip" if variant is None else f"{task}-{variant}.zip"
+    folder = Path(str(resources.files("mjcyl") / "policies"))
+    path = folder / name
+    if not path.is_file():
+        shipped = sorted(p.stem for p in folder.glob(f"{task}-*.zip") if p.stem.split("-", 1)[1] in CONTINUOUS)
+        hint = f"; shipped continuous policies for {task}: {', '.join(shipped)}" if shipped else ""
+        what = "DQN" if variant in (None, "robust") else variant.upper()
+        raise FileNotFoundError(
+            f"no {variant + ' ' if variant == 'robust' else ''}{what} policy is shipped for task {task!r}{hint}; "
+            "pass --policy PATH (a stable-baselines3 .zip, e.g. from `mjcyl train`)"
+        )
+    return path
+
+
+def shipped_continuous(task: str) -> str | None:
+    """The algorithm of the continuous policy shipped for `task` (the best one measured), or None."""
+    folder = Path(str(resources.files("mjcyl") / "policies"))
+    return next((algo for algo in CONTINUOUS if (folder / f"{task}-{algo}.zip").is_file()), None)
+
+
+class DQNController:
+    """Greedy actions, argmax_a Q(obs, a), of a DQN on the observation (θ, ω, θ_ref), or, for a
+    network trained with the previous action as an input (a 4-entry observation), (θ, ω, θ_ref, the
+    torque of its own last action in τ_max: −1/0/+1, 0 at the start), which it follows itself."""
+
+    action_type = "discrete"
+
+    def __init__(self, model, theta_ref: float, path: Path | None = None) -> None:
+        self.model, self.theta_ref, self.path = model, float(theta_ref), path
+        self.meta = getattr(model, "mjcyl", None) or {}
+        self.previous_action = int(model.q_net.observation_space.shape[0]) == 4
+        self.reset()
+
+    def reset(self) -> None:
+        self.last = 0.0
+
+    def __call__(self, theta: float, omega: float) -> int:
+        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        obs = torch.as_tensor(np.array([row], dtype=np.float32))
+        with torch.no_grad():  # what model.predict(deterministic=True) does, without its overhead
+            action = int(self.model.q_net(obs).argmax())
+        self.last = float(action - 1)
+        return action
+
+
+class ActorController:
+    """The deterministic action of a continuous-action policy (SAC, TD3, PPO) trained on torques in
+    units of τ_max: the actor's output for (θ, ω, θ_ref[, its own last action]) clipped to [−1, 1]
+    (PPO's Gaussian mean is not squashed; SB3's predict clips it the same way), times `tau_max`,
+    the torque limit of the env it plays on [N m]."""
+
+    action_type = "continuous"
+
+    def __init__(self, model, theta_ref: float, tau_max: float, path: Path | None = None) -> None:
+        self.model, self.theta_ref, self.tau_max, self.path = model, float(theta_ref), float(tau_max), path
+        self.meta = getattr(model, "mjcyl", None) or {}
+        self.policy = model.policy
+        self.policy.set_training_mode(False)
+        self.previous_action = int(self.policy.observation_space.shape[0]) == 4
+        self.reset()
+
+    def reset(self) -> None:
+        self.last = 0.0
+
+    def __call__(self, theta: float, omega: float) -> float:
+        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        self.last = float(policy_actions(self.model, np.array([row], dtype=np.float32))[0])
+        return self.last * self.tau_max
+
+
+def policy_actions(model, obs: np.ndarray) -> np.ndarray:
+    """The greedy actions of a DQN (0/1/2) or the deterministic ones of a continuous policy (in
+    τ_max, clipped to [−1, 1]) for a batch of observations: what SB3's predict(deterministic=True)
+    gives, without its overhead."""
+    with torch.no_grad():
+        tensor = torch.as_tensor(obs)
+        if hasattr(model, "q_net"):
+            return model.q_net(tensor).argmax(dim=1).numpy()
+        action = model.policy._predict(tensor, deterministic=True).numpy().reshape(-1)
+    if model.policy.squash_output:  # SAC, TD3: tanh's [−1, 1] mapped onto the action space, as SB3 does
+        low, high = np.float32(-1.0), np.float32(1.0)
+        return low + (np.float32(0.5) * (action + np.float32(1.0)) * (high - low))
+    return np.clip(action, -1.0, 1.0)  # PPO's Gaussian mean
+
+
+def make_policy_controller(model, theta_ref: float, tau_max: float, path: Path | None = None):
+    """The controller for a model of any of the four algorithms (a DQN has q_net)."""
+    if hasattr(model, "q_net"):
+        return DQNController(model, theta_ref, path)
+    return ActorController(model, theta_ref, tau_max, path)
+
+
+def load_policy(
+    path: str | Path, task: str, theta_ref: float, tau_max: float = 1e-3, trust: bool = False, algo: str | None = None
+) -> DQNController | ActorController:
+    """The policy saved at `path` as a controller for `task` (continuous ones at `tau_max`); warns if
+    it was trained for another task, and refuses one of another algorithm than `algo` (if given).
+    Read as plain data (weights and JSON, nothing executable); with `trust`, by SB3's load, which
+    unpickles the file's serialized entries and so runs any code in them."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"policy file {str(path)!r} not found")
+    found = read_spec(path).algo
+    if algo is not None and found != algo:
+        raise ValueError(f"{str(path)!r} holds a {found.upper()} policy, not a {algo.upper()} one")
+    model = _load_trusted(path, found) if trust else read_policy(path)
+    controller = make_policy_controller(model, theta_ref, tau_max, path)
+    # One torch thread: one observation through a 256 x 256 MLP takes tens of µs on one, but
+    # milliseconds when its threads wait for a core that other work holds.
+    torch.set_num_threads(1)
+    trained = controller.meta.get("task")
+    if trained is not None and trained != task:
+        warnings.warn(f"policy {str(path)!r} was trained for task {trained!r}, not {task!r}", stacklevel=2)
+    return controller
+
+
+def algorithm_class(algo: str):
+    """stable-baselines3's class for one of ALGORITHMS."""
+    import stable_baselines3
+
+    if algo not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algo!r}; valid: {list(ALGORITHMS)}")
+    return getattr(stable_baselines3, algo.upper())
+
+
+def _load_trusted(path: Path, algo: str):
+    custom = INFERENCE_ONLY if algo != "ppo" else {}
+    try:
+        with warnings.catch_warnings():
+            # Shipped policies leave out the optimizer state (it is for training on); SB3 takes
+            # that for a file of SB3 < 2.4 and says so. Nothing is missing for playing them.
+            warnings.filterwarnings("ignore", message="You are probably loading a .* model saved with SB3")
+            return algorithm_class(algo).load(path, device="cpu", custom_objects=custom)
+    except Exception as exc:  # SB3 raises many kinds for a file that is not one of its zips
+        raise ValueError(f"{str(path)!r} is not a stable-baselines3 {algo.upper()} policy: {exc}") from None

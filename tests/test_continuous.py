@@ -1,0 +1,107 @@
+"""Continuous-action training (SAC, TD3, PPO through `mjcyl train`): the torque in units of τ_max,
+best-model selection, the algorithm recorded and read back, resume, and the CLI's --algo."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mjcyl.control import make_controller
+from mjcyl.control.trained import load_policy
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.rollout import rollout
+from mjcyl.training import get_config, train
+from mjcyl.training.train import TorqueUnits
+from mjcyl.vec_env import AnalyticVecEnv
+
+
+def tiny(algo: str):
+    """The algorithm's fast config, shrunk so a test run takes seconds."""
+    return get_config(algo).replace(
+        n_envs=4,
+        learning_starts=500,
+        eval_freq=1000,
+        checkpoint_freq=1000,
+        buffer_size=20_000,
+        patience=-1,
+        rollout_steps=128,
+        batch_size=128,
+    )
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_each_algorithm_trains_keeps_its_best_and_is_read_back_as_itself(tmp_path, algo):
+    summary = train("v2h", config=tiny(algo), timesteps=3000, out=tmp_path, progress=False)
+    assert summary["algo"] == algo and summary["timesteps"] >= 3000
+    evals = rows(tmp_path / "eval.csv")
+    assert len(evals) == summary["timesteps"] // 1000
+    best = min(evals, key=lambda r: (r["beats_paper"] != "1", float(r["ise"])))
+    assert summary["best"]["ise"] == pytest.approx(float(best["ise"]), rel=1e-5)
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous")
+    controller = load_policy(tmp_path / "best.zip", "v2h", np.pi, env.tau_max)  # as plain data
+    replay = rollout(env, controller)
+    assert replay.metrics()["ise"] == pytest.approx(summary["best"]["ise"], rel=1e-9)  # best.zip is that policy
+    assert np.abs(replay.tau).max() <= env.tau_max
+    assert controller.meta["algo"] == algo and controller.meta["config"] == algo
+    trusted = load_policy(tmp_path / "best.zip", "v2h", np.pi, env.tau_max, trust=True)
+    np.testing.assert_array_equal(rollout(env, trusted).tau, replay.tau)  # plain reading acts as SB3's load
+    other = "sac" if algo != "sac" else "td3"
+    with pytest.raises(ValueError, match=f"holds a {algo.upper()} policy, not a {other.upper()} one"):
+        make_controller(other, env, policy=tmp_path / "best.zip")
+
+
+def test_the_torque_is_in_units_of_each_envs_tau_max_and_the_penalty_charges_changes():
+    venv = AnalyticVecEnv(3, "h2v", action_type="continuous", ranges={"tau_max": (0.5e-3, 1.5e-3)})
+    units = TorqueUnits(venv, penalty=2.0, reward_scale=0.1)
+    plain = TorqueUnits(AnalyticVecEnv(3, "h2v", action_type="continuous", ranges={"tau_max": (0.5e-3, 1.5e-3)}))
+    for v in (units, plain):
+        v.seed(3)
+        v.reset()
+    assert units.action_space.low[0] == -1.0 and units.action_space.high[0] == 1.0
+    tau_max = venv.env.plant.tau_max.copy()
+    for step, action in enumerate(([0.5, -1.0, 2.0], [0.5, 1.0, -0.25])):
+        actions = np.array(action).reshape(3, 1)
+        units.step_async(actions)
+        plain.step_async(actions)
+        (_, charged, _, _), (_, reward, _, _) = units.step_wait(), plain.step_wait()
+        wanted = np.clip(action, -1, 1)
+        np.testing.assert_allclose(venv.env.last_command, wanted)  # the torque asked for, in each env's τ_max
+        previous = np.zeros(3) if step == 0 else np.clip([0.5, -1.0, 2.0], -1, 1)
+        np.testing.assert_allclose(charged, reward - 0.1 * 2.0 * np.abs(wanted - previous), rtol=1e-6, atol=1e-7)
+    np.testing.assert_array_equal(venv.env.plant.tau_max, tau_max)  # no episode ended: the same cylinders
+
+
+def test_resume_goes_on_from_the_checkpoint(tmp_path):
+    """SAC (with its replay buffer) and PPO (without one) resume a run that ended."""
+    for algo in ("sac", "ppo"):
+        out = tmp_path / algo
+        first = train("v2h", config=tiny(algo), timesteps=2000, out=out, progress=False)
+        summary = train("v2h", config=tiny(algo), timesteps=4000, out=out, resume=True, progress=False)
+        log = rows(out / "log.csv")
+        assert [int(r["episode"]) for r in log] == list(range(1, len(log) + 1))
+        assert summary["timesteps"] >= 4000 > first["timesteps"] and summary["episodes"] == len(log)
+        assert [int(r["timesteps"]) for r in rows(out / "eval.csv")][-1] == summary["timesteps"] // 1000 * 1000
+
+
+def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path):
+    base = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "600"]
+    sets = ["n_envs=4", "learning_starts=200", "eval_freq=600", "checkpoint_freq=600"]
+    out = subprocess.run(
+        [*base, "--algo", "td3", "--out", str(tmp_path / "run"), *(a for s in sets for a in ("--set", s))],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    used = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
+    assert used["name"] == "td3" and used["algo"] == "td3" and used["n_envs"] == 4
+    out = subprocess.run([*base, "--algo", "td3", "--config", "fast"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "trains DQN, not --algo td3" in out.stderr and "Traceback" not in out.stderr
