@@ -624,8 +624,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "policy", None) and args.controller != "dqn":
-        parser.error("--policy is for --controller dqn")
+    if getattr(args, "policy", None) and args.controller not in ("dqn", "sac", "td3", "ppo"):
+        parser.error("--policy is for the trained controllers: --controller dqn, sac, td3 or ppo")
+    if getattr(args, "levels", 3) != 3 and args.controller != "dp":
+        parser.error("--levels is for --controller dp")
     if getattr(args, "trust_policy", False) and not args.policy:
         parser.error("--trust-policy is for a --policy file")
     commands = {

@@ -137,6 +137,7 @@ def realism_text(result: dict) -> str:
         "rolling_resistance": "m",
         "friction": "",
         "actuator_lag": "s",
+        "tau_rate_max": "N m/s",
         "magnet_angle": "rad",
     }
     parts = [

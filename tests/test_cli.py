@@ -109,11 +109,22 @@ def test_evaluate_takes_the_realism_options():
         (["--friction", "0"], "must be a finite number > 0"),
         (["--actuation", "magnetic"], "invalid choice"),
         (["--magnet-angle", "0.5"], "magnet_angle is for actuation='field'"),
+        (["--tau-rate-max", "0.1", "--actuator-lag", "0.005"], "one actuator model at a time"),
+        (["--levels", "5"], "--levels is for --controller dp"),
     ],
 )
 def test_bad_realism_options_are_one_line_errors(args, message):
     out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", *args)
     assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_dp_levels_must_be_odd_and_the_slew_limit_is_no_dp_model():
+    for args, message in (
+        (["--levels", "4"], "levels must be an odd integer >= 3"),
+        (["--tau-rate-max", "0.1"], "the DP does not model a slew limit"),
+    ):
+        out = _cli("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "analytic", *args)
+        assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
 
 
 def test_evaluate_takes_the_sensor_options():

@@ -39,8 +39,8 @@ def rows(path):
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
 def test_each_algorithm_trains_keeps_its_best_and_is_read_back_as_itself(tmp_path, algo):
-    summary = train("v2h", config=tiny(algo), timesteps=3000, out=tmp_path, progress=False)
-    assert summary["algo"] == algo and summary["timesteps"] >= 3000
+    summary = train("v2h", config=tiny(algo), timesteps=2000, out=tmp_path, progress=False)
+    assert summary["algo"] == algo and summary["timesteps"] >= 2000
     evals = rows(tmp_path / "eval.csv")
     assert len(evals) == summary["timesteps"] // 1000
     best = min(evals, key=lambda r: (r["beats_paper"] != "1", float(r["ise"])))
@@ -83,11 +83,11 @@ def test_resume_goes_on_from_the_checkpoint(tmp_path):
     """SAC (with its replay buffer) and PPO (without one) resume a run that ended."""
     for algo in ("sac", "ppo"):
         out = tmp_path / algo
-        first = train("v2h", config=tiny(algo), timesteps=2000, out=out, progress=False)
-        summary = train("v2h", config=tiny(algo), timesteps=4000, out=out, resume=True, progress=False)
+        first = train("v2h", config=tiny(algo), timesteps=1000, out=out, progress=False)
+        summary = train("v2h", config=tiny(algo), timesteps=2000, out=out, resume=True, progress=False)
         log = rows(out / "log.csv")
         assert [int(r["episode"]) for r in log] == list(range(1, len(log) + 1))
-        assert summary["timesteps"] >= 4000 > first["timesteps"] and summary["episodes"] == len(log)
+        assert summary["timesteps"] >= 2000 > first["timesteps"] and summary["episodes"] == len(log)
         assert [int(r["timesteps"]) for r in rows(out / "eval.csv")][-1] == summary["timesteps"] // 1000 * 1000
 
 

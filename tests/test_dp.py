@@ -101,3 +101,26 @@ def test_a_lagged_field_is_refused_by_name():
     env = EllipticCylinderEnv(task="h2v", backend="analytic", actuation="field", actuator_lag=0.005)
     with pytest.raises(ValueError, match="lag with a torque source only"):
         dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)
+
+
+def test_more_torque_levels_never_cost_more_and_play_those_torques(h2v):
+    """Five levels hold the three (−1, 0, +1 τ_max): value iteration over a superset of actions can
+    only lower the value, node by node; the controller plays the five torques as continuous ones."""
+    env, solutions = h2v
+    assert dp.torque_levels(3) == dp.ACTIONS and dp.torque_levels(5) == (-1.0, -0.5, 0.0, 0.5, 1.0)
+    for bad in (1, 4, 3.0):
+        with pytest.raises(ValueError, match="odd integer >= 3"):
+            dp.torque_levels(bad)
+    three = solutions[SMALL]
+    five = dp.solve(env.plant, env.theta_ref, three.grid, progress=False, levels=5)
+    assert five.q.shape[0] == 5 and five.levels == dp.torque_levels(5)
+    v3, v5 = three.q.min(axis=0), five.q.min(axis=0)
+    assert np.all(v5 <= v3 * (1 + 1e-5) + 1e-7)  # float32 sums: equal up to rounding where nothing is gained
+    assert np.mean(v5 < v3 * (1 - 1e-4)) > 0.01  # and lower somewhere: the half torques are used
+    with pytest.raises(ValueError, match="plays continuous torques"):
+        dp.DPController(five, env.plant)
+    continuous = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
+    traj = rollout(continuous, dp.DPController(five, env.plant, continuous=True))
+    assert set(np.round(traj.tau / env.tau_max, 6)) <= {-1.0, -0.5, 0.0, 0.5, 1.0}  # as float32 actions
+    assert np.any(np.isclose(np.abs(traj.tau), 0.5 * env.tau_max, rtol=1e-6))
+    assert traj.metrics()["settling_time"] is not None

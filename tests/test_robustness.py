@@ -86,7 +86,7 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
 def test_cli_robustness_says_what_is_wrong(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["robustness", "--controller", "su", "--policy", "robust", "--out", str(tmp_path)])
-    assert "--policy is for --controller dqn" in capsys.readouterr().err
+    assert "--policy is for the trained controllers" in capsys.readouterr().err
     assert (
         main(["robustness", "--controller", "dqn", "--policy", str(tmp_path / "none.zip"), "--out", str(tmp_path)]) == 2
     )
