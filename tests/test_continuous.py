@@ -5,11 +5,13 @@ import csv
 import json
 import subprocess
 import sys
+import zipfile
 
 import numpy as np
 import pytest
 
 from mjcyl.control import make_controller
+from mjcyl.control.policy_file import UnsafePolicyError, read_policy
 from mjcyl.control.trained import load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
@@ -56,6 +58,27 @@ def test_each_algorithm_trains_keeps_its_best_and_is_read_back_as_itself(tmp_pat
     other = "sac" if algo != "sac" else "td3"
     with pytest.raises(ValueError, match=f"holds a {algo.upper()} policy, not a {other.upper()} one"):
         make_controller(other, env, policy=tmp_path / "best.zip")
+    # what plain reading cannot describe is refused: a value that is no number, an action that is no torque
+    for change, says in (
+        (lambda d: d["policy_kwargs"].update(n_critics="__import__('os')"), "policy_kwargs"),
+        (lambda d: d["action_space"].update(high="[2.]"), "not Box\\(-1, 1, \\(1,\\)\\)"),
+    ):
+        tampered = _rewrite_data(tmp_path / "best.zip", tmp_path / "tampered.zip", change)
+        with pytest.raises(UnsafePolicyError, match=f"{says}.*--trust-policy"):
+            read_policy(tampered)
+
+
+def _rewrite_data(source, target, change):
+    """A copy of the zip at `source` with change(data) applied to its `data` JSON."""
+    with zipfile.ZipFile(source) as old, zipfile.ZipFile(target, "w") as new:
+        for name in old.namelist():
+            content = old.read(name)
+            if name == "data":
+                data = json.loads(content)
+                change(data)
+                content = json.dumps(data).encode()
+            new.writestr(name, content)
+    return target
 
 
 def test_the_torque_is_in_units_of_each_envs_tau_max_and_the_penalty_charges_changes():

@@ -25,7 +25,7 @@ from mjcyl.files import sign, signed, write_atomic
 from mjcyl.paper import beats_paper_rl
 from mjcyl.rollout import rollout
 
-EVAL_COLUMNS = ("ise", "itse", "settling_time", "error_band", "beats_paper")
+EVAL_COLUMNS = ("ise", "itse", "settling_time", "error_band", "torque_variation", "beats_paper")
 LOG_COLUMNS = ("episode", "timesteps", "wall_s", "return", "mean_reward", "length", "epsilon", *EVAL_COLUMNS)
 EVAL_LOG_COLUMNS = ("timesteps", "wall_s", *EVAL_COLUMNS, "new_best")
 
@@ -208,15 +208,23 @@ class StoppingRule:
 class Evaluation(BaseCallback):
     """Every `eval_freq` env steps, one greedy episode from the task's start in a fresh env (the
     training backend, the env's full 2048 steps), scored with the paper's metrics and logged to `path`
-    (a CSV row per evaluation); best.zip and the stop are the StoppingRule's. The first evaluation
+    (a CSV row per evaluation); best.zip and the stop are the StoppingRule's. With `hold_band` [rad]
+    > 0, beating the paper also asks for a hold within it (the error band). The first evaluation
     that beats the paper, and the stop, are said above the progress bar."""
 
     def __init__(
-        self, env_kwargs: dict, eval_freq: int, best_path: Path, rule: StoppingRule, log: EpisodeLog, path: Path
+        self,
+        env_kwargs: dict,
+        eval_freq: int,
+        best_path: Path,
+        rule: StoppingRule,
+        log: EpisodeLog,
+        path: Path,
+        hold_band: float = 0.0,
     ) -> None:
         super().__init__()
         self.env_kwargs, self.eval_freq, self.best_path, self.path = env_kwargs, eval_freq, best_path, path
-        self.rule, self.log = rule, log
+        self.rule, self.log, self.hold_band = rule, log, hold_band
         self.last = 0
 
     @property
@@ -231,7 +239,8 @@ class Evaluation(BaseCallback):
         env = EllipticCylinderEnv(**self.env_kwargs)
         metrics = rollout(env, make_policy_controller(self.model, env.theta_ref, env.tau_max)).metrics()
         c = env.cylinder
-        metrics["beats_paper"] = beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
+        held = not self.hold_band or metrics["error_band"] <= self.hold_band
+        metrics["beats_paper"] = held and beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
         return metrics
 
     def _on_step(self) -> bool:
@@ -240,7 +249,7 @@ class Evaluation(BaseCallback):
         self.last = self.num_timesteps
         m = self.evaluate()
         self.log.pending_eval = m
-        for name in ("ise", "itse", "error_band"):
+        for name in ("ise", "itse", "error_band", "torque_variation"):
             self.logger.record(f"eval/{name}", m[name])
         self.logger.record("eval/settling_time", np.nan if m["settling_time"] is None else m["settling_time"])
         where = {"timesteps": self.num_timesteps, "wall_s": round(self.log.elapsed, 2)}
@@ -249,8 +258,9 @@ class Evaluation(BaseCallback):
         if new_best:
             save_atomic(self.model, self.best_path)
         if self.rule.criterion is not None and not beaten_before:
+            holding = f", holding within {1e3 * self.hold_band:g} mrad," if self.hold_band else ""
             self.log.say(
-                f"beat the paper's DQN after {self.num_timesteps:,} env steps, {where['wall_s']:.0f} s: "
+                f"beat the paper's DQN{holding} after {self.num_timesteps:,} env steps, {where['wall_s']:.0f} s: "
                 f"ISE {m['ise']:.4f}, settling {m['settling_time']:.2f} s; training on while the ISE improves"
             )
         new = not self.path.is_file()
@@ -275,8 +285,8 @@ class SensorEvaluation(Evaluation):
     (num_envs cylinders drawn from its ranges, noise, latency), reset with the same seed each time,
     so every evaluation plays the same cylinders and noise — held out from the lab set, which is
     drawn from another seed. One greedy episode of 2048 steps on all of them in one numpy call.
-    The metrics are over the cylinders: the mean ISE and ITSE, the worst settling time and error
-    band; beats_paper is "every cylinder settled by 3 s" (the lab set's success), so best.zip is the
+    The metrics are over the cylinders: the mean ISE, ITSE and torque variation, the worst settling
+    time and error band; beats_paper is "every cylinder settled by 3 s" (the lab set's success), so best.zip is the
     policy with the least mean ISE among those that hold every cylinder."""
 
     SEED = 12345  # not the lab set's (mjcyl.robustness.LAB.seed)
@@ -309,6 +319,7 @@ class SensorEvaluation(Evaluation):
             "itse": float(np.mean([m["itse"] for m in each])),
             "settling_time": max(settling) if held else None,
             "error_band": max(m["error_band"] for m in each),
+            "torque_variation": float(np.mean([m["torque_variation"] for m in each])),
             "beats_paper": bool(held and max(settling) <= 3.0),
         }
 

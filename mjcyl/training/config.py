@@ -52,6 +52,7 @@ class TrainConfig:
     eval_freq: int  # env steps between greedy evaluations from the task's start ("metrics" only)
     patience: int  # evaluations without a gain in the best ISE, once the paper is beaten, before stopping (-1: never)
     min_gain: float  # what counts as a gain for patience: the best ISE falls by more than this fraction of it
+    # (hold_band, below: > 0 adds a hold within that many rad to "beats the paper", for best.zip and the stop)
     checkpoint_freq: int  # env steps between checkpoints (model + replay buffer) for --resume
     # -- robustness (defaults: the ideal plant and sensor, as before) --------------------------------
     # (name, low, high): plant values drawn uniformly per env at each training episode's start (SI)
@@ -62,6 +63,7 @@ class TrainConfig:
     eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
     # -- the algorithm: "dqn" (the three actions) or "sac", "td3", "ppo" (a torque in τ_max, Box(−1, 1)) --
     algo: str = "dqn"
+    hold_band: float = 0.0  # rad: > 0, the criterion also wants the evaluation's error band within this
     action_penalty: float = 0.0  # reward −= this · |a_k − a_(k−1)| (actions in τ_max), in reward units
     ent_coef: str = "auto"  # SAC: the entropy weight, "auto" (learned), "auto_X" (learned from X) or X
     target_entropy: float = -1.0  # SAC: what "auto" steers the policy's entropy to (SB3: −dim(action))
@@ -194,9 +196,12 @@ ROBUST = FAST.replace(
 )
 
 # -- continuous torque: each algorithm's fast config (docs/training.md has the study behind them) ------
+SMOOTH_HOLD = 0.002  # rad: the continuous policies' goal for the hold's error band (issue 17)
+
 SAC = FAST.replace(
     name="sac",
     algo="sac",
+    hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
     learning_rate=3e-4,  # chosen: SB3's (and the SAC paper's)
     tau=0.005,  # chosen: SB3's Polyak averaging
     target_update_interval=1,  # chosen: SB3's, every gradient step
@@ -205,6 +210,7 @@ SAC = FAST.replace(
 TD3 = FAST.replace(
     name="td3",
     algo="td3",
+    hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
     learning_rate=1e-3,  # chosen: SB3's
     tau=0.005,  # chosen: SB3's
 )
@@ -212,6 +218,7 @@ TD3 = FAST.replace(
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
+    hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
     n_envs=64,  # chosen: the env is nearly free; PPO's batch is n_envs x rollout_steps
     net_arch=(64, 64),  # chosen: SB3's
     learning_rate=3e-4,  # chosen: SB3's

@@ -185,18 +185,6 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
         "seed": seed,
         "device": "cpu",
     }
-    if config.algo == "ppo":
-        policy_kwargs["log_std_init"] = config.log_std_init
-        return algorithm_class("ppo")(
-            "MlpPolicy",
-            venv,
-            n_steps=config.rollout_steps,
-            n_epochs=config.n_epochs,
-            gae_lambda=config.gae_lambda,
-            clip_range=config.clip_range,
-            use_sde=config.use_sde,
-            **common,
-        )
     off_policy = {
         "buffer_size": config.buffer_size,
         "learning_starts": config.learning_starts,
@@ -205,35 +193,39 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
         "gradient_steps": config.gradient_steps,
         "n_steps": config.n_steps,
     }
-    if config.algo == "sac":
+    if config.algo == "ppo":
+        policy_kwargs["log_std_init"] = config.log_std_init
+        specific = {
+            "n_steps": config.rollout_steps,
+            "n_epochs": config.n_epochs,
+            "gae_lambda": config.gae_lambda,
+            "clip_range": config.clip_range,
+            "use_sde": config.use_sde,
+        }
+    elif config.algo == "sac":
         if config.use_sde:
             policy_kwargs["log_std_init"] = config.log_std_init
-        return algorithm_class("sac")(
-            "MlpPolicy",
-            venv,
-            ent_coef=config.ent_coef,
-            target_entropy=config.target_entropy,
-            target_update_interval=config.target_update_interval,
-            use_sde=config.use_sde,
+        specific = {
             **off_policy,
-            **common,
-        )
-    if config.algo == "td3":
+            "ent_coef": config.ent_coef,
+            "target_entropy": config.target_entropy,
+            "target_update_interval": config.target_update_interval,
+            "use_sde": config.use_sde,
+        }
+    elif config.algo == "td3":
         noise = NormalActionNoise(np.zeros(1), np.full(1, config.action_noise)) if config.action_noise else None
-        return algorithm_class("td3")(
-            "MlpPolicy",
-            venv,
-            action_noise=noise,
-            policy_delay=config.policy_delay,
-            target_policy_noise=config.target_policy_noise,
-            target_noise_clip=config.target_noise_clip,
+        specific = {
             **off_policy,
-            **common,
-        )
-    model = algorithm_class("dqn")(
-        "MlpPolicy", venv, target_update_interval=config.target_update_interval, **off_policy, **common
-    )
-    model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+            "action_noise": noise,
+            "policy_delay": config.policy_delay,
+            "target_policy_noise": config.target_policy_noise,
+            "target_noise_clip": config.target_noise_clip,
+        }
+    else:
+        specific = {**off_policy, "target_update_interval": config.target_update_interval}
+    model = algorithm_class(config.algo)("MlpPolicy", venv, **specific, **common)
+    if config.algo == "dqn":
+        model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
     return model
 
 
@@ -338,7 +330,7 @@ def train(
             )
         else:
             callbacks["evaluation"] = Evaluation(
-                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
+                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv", config.hold_band
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
