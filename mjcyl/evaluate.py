@@ -159,7 +159,7 @@ def comparison(rows: list[tuple[str, dict]]) -> str:
         ("itse", "ITSE [rad² s²]", "{:.3f}"),
         ("settling_time", "settling [s]", "{:.2f}"),
         ("error_band", "band [rad]", "{:.4f}"),
-        ("torque_variation", "variation [τ_max]", "{:.0f}"),
+        ("torque_variation", "variation/τmax", "{:.0f}"),
     )
     width = max(len(label) for label, _ in rows) + 2
     lines = [" " * width + "".join(f"{head:>16}" for _, head, _ in columns)]

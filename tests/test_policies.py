@@ -1,19 +1,27 @@
-"""The shipped DQN policies: each plays its task on both backends within 10 % of the DP optimum's ISE
-and beats the paper's DQN (settling time, and ISE where the paper gives one); the robust ones hold
-lab cylinders with the lab's sensor, and the nominal one near the DP."""
+"""The shipped policies. The DQNs: each plays its task on both backends within 10 % of the DP
+optimum's ISE and beats the paper's DQN (settling time, and ISE where the paper gives one); the
+robust ones hold lab cylinders with the lab's sensor, and the nominal one near the DP. The smooth
+(continuous-torque) ones meet the goals of docs/training.md on both backends."""
 
 import pytest
 
 from mjcyl.control import make_controller
 from mjcyl.control.dp import cached_solve
+from mjcyl.control.trained import shipped_continuous
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.paper import PAPER_RL, beats_paper_rl
-from mjcyl.robustness import lab_cases, run_case
+from mjcyl.robustness import SUCCESS_BY, lab_cases, run_case
 from mjcyl.rollout import rollout
 from mjcyl.tasks import TASKS
+from mjcyl.wrappers import Latency
 
 # The robust policies' nominal ISE against the DP's: the goal is 1.15 (measured: docs/robustness.md)
 NOMINAL_ISE_LIMIT = {"v2v": 1.15, "h2v": 1.15, "h2h": 1.15, "v2h": 1.15}
+# The smooth policies' goal is 1.05 x the DP with 21 torque levels, whose ISE is within 0.05 % of the
+# three-level DP's on every task (docs/controllers.md: 0.9996-1.0001): the three-level table, which
+# the DQN tests solve anyway, stands in for it at the lowest of those ratios.
+SMOOTH_ISE_LIMIT = 1.05 * 0.9996
+SMOOTH_BAND = 0.002  # rad: the error band in the hold
 
 
 @pytest.fixture(scope="module")
@@ -33,13 +41,26 @@ def dp_ise(tmp_path_factory):
     return ise
 
 
+@pytest.fixture(scope="module")
+def dqn_episode():
+    """The shipped DQN's episode per (task, backend): its controller and metrics, played once."""
+    cache = {}
+
+    def episode(task: str, backend: str) -> tuple:
+        if (task, backend) not in cache:
+            env = EllipticCylinderEnv(task=task, backend=backend)
+            controller = make_controller("dqn", env)
+            cache[task, backend] = controller, rollout(env, controller).metrics()
+        return cache[task, backend]
+
+    return episode
+
+
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(TASKS))
-def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, dp_ise):
-    env = EllipticCylinderEnv(task=task, backend=backend)
-    controller = make_controller("dqn", env)
+def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, dp_ise, dqn_episode):
+    controller, metrics = dqn_episode(task, backend)
     assert controller.meta["task"] == task and controller.meta["config"] in ("fast", "paper")
-    metrics = rollout(env, controller).metrics()
     assert metrics["ise"] <= 1.10 * dp_ise(task, backend), metrics
     assert beats_paper_rl(task, metrics), (metrics, PAPER_RL[task])
 
@@ -57,3 +78,26 @@ def test_shipped_robust_policy_holds_lab_cylinders_and_the_nominal_one(task, bac
     for case in lab_cases("dqn", task, backend, policy=str(controller.path))[:2]:
         result = run_case(case)
         assert result["success"], (case, result)
+
+
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_shipped_smooth_policy_meets_its_goals(task, backend, dp_ise, dqn_episode):
+    """The continuous-torque policy shipped for the task (the best algorithm's): ISE within 5 % of
+    the optimum, a hold within 2 mrad, settled no later than the paper's RL, a tenth of the shipped
+    DQN's torque variation or less, and still held with one step of sensor latency (by 3 s, as the
+    lab set's success)."""
+    algo = shipped_continuous(task)
+    if algo is None:  # issue 17 is open: the tasks whose goals no algorithm met yet (docs/training.md)
+        pytest.skip(f"no continuous policy is shipped for {task} yet")
+    env = EllipticCylinderEnv(task=task, backend=backend, action_type="continuous")
+    controller = make_controller(algo, env)
+    assert controller.meta["task"] == task and controller.meta["algo"] == algo
+    metrics = rollout(env, controller).metrics()
+    assert metrics["ise"] <= SMOOTH_ISE_LIMIT * dp_ise(task, backend), metrics
+    assert metrics["error_band"] <= SMOOTH_BAND, metrics
+    assert metrics["settling_time"] is not None and metrics["settling_time"] <= PAPER_RL[task].settling_time, metrics
+    dqn = dqn_episode(task, backend)[1]
+    assert metrics["torque_variation"] <= dqn["torque_variation"] / 10, (metrics, dqn["torque_variation"])
+    late = rollout(Latency(env, 1), controller).metrics()
+    assert late["settling_time"] is not None and late["settling_time"] <= SUCCESS_BY, late

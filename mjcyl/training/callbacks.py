@@ -209,7 +209,9 @@ class Evaluation(BaseCallback):
     """Every `eval_freq` env steps, one greedy episode from the task's start in a fresh env (the
     training backend, the env's full 2048 steps), scored with the paper's metrics and logged to `path`
     (a CSV row per evaluation); best.zip and the stop are the StoppingRule's. With `hold_band` [rad]
-    > 0, beating the paper also asks for a hold within it (the error band). The first evaluation
+    > 0, beating the paper also asks for a hold within it (the error band), and with `hold_latency`
+    > 0 for a second episode, its sensor that many steps late, that settles too (by 3 s, to the end:
+    the lab set's success in mjcyl.robustness). The first evaluation
     that beats the paper, and the stop, are said above the progress bar."""
 
     def __init__(
@@ -221,10 +223,11 @@ class Evaluation(BaseCallback):
         log: EpisodeLog,
         path: Path,
         hold_band: float = 0.0,
+        hold_latency: int = 0,
     ) -> None:
         super().__init__()
         self.env_kwargs, self.eval_freq, self.best_path, self.path = env_kwargs, eval_freq, best_path, path
-        self.rule, self.log, self.hold_band = rule, log, hold_band
+        self.rule, self.log, self.hold_band, self.hold_latency = rule, log, hold_band, hold_latency
         self.last = 0
 
     @property
@@ -237,10 +240,18 @@ class Evaluation(BaseCallback):
 
     def evaluate(self) -> dict:
         env = EllipticCylinderEnv(**self.env_kwargs)
-        metrics = rollout(env, make_policy_controller(self.model, env.theta_ref, env.tau_max)).metrics()
+        controller = make_policy_controller(self.model, env.theta_ref, env.tau_max)
+        metrics = rollout(env, controller).metrics()
         c = env.cylinder
         held = not self.hold_band or metrics["error_band"] <= self.hold_band
-        metrics["beats_paper"] = held and beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
+        beats = held and beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
+        if beats and self.hold_latency:  # only then: the second episode costs as much as the first
+            from mjcyl.robustness import SUCCESS_BY
+            from mjcyl.wrappers import Latency
+
+            late = rollout(Latency(env, self.hold_latency), controller).metrics()["settling_time"]
+            beats = late is not None and late <= SUCCESS_BY  # held, as the lab set's success: by 3 s, to the end
+        metrics["beats_paper"] = beats
         return metrics
 
     def _on_step(self) -> bool:

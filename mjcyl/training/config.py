@@ -64,6 +64,7 @@ class TrainConfig:
     # -- the algorithm: "dqn" (the three actions) or "sac", "td3", "ppo" (a torque in τ_max, Box(−1, 1)) --
     algo: str = "dqn"
     hold_band: float = 0.0  # rad: > 0, the criterion also wants the evaluation's error band within this
+    hold_latency: int = 0  # > 0: ... and an episode with the sensor that many steps late to settle too
     action_penalty: float = 0.0  # reward −= this · |a_k − a_(k−1)| (actions in τ_max), in reward units
     ent_coef: str = "auto"  # SAC: the entropy weight, "auto" (learned), "auto_X" (learned from X) or X
     target_entropy: float = -1.0  # SAC: what "auto" steers the policy's entropy to (SB3: −dim(action))
@@ -196,29 +197,38 @@ ROBUST = FAST.replace(
 )
 
 # -- continuous torque: each algorithm's fast config (docs/training.md has the study behind them) ------
+# Everything not named here is fast's: the reward and its floor and scale, 16 envs, exploring starts,
+# 256-step episodes, 256 x 256 ReLU with the switching inputs, γ 0.99, batch 256, 3-step returns,
+# evaluations every 5 k steps and the stopping rule. Their actions are a torque in τ_max.
 SMOOTH_HOLD = 0.002  # rad: the continuous policies' goal for the hold's error band (issue 17)
 
 SAC = FAST.replace(
     name="sac",
     algo="sac",
     hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
-    learning_rate=3e-4,  # chosen: SB3's (and the SAC paper's)
+    hold_latency=1,  # the goal: ... and one that still settles with the sensor a step late
+    learning_rate=3e-4,  # measured: 1e-3 (RL Zoo's Pendulum) left the rolling-over optimum sooner, held worse
     tau=0.005,  # chosen: SB3's Polyak averaging
     target_update_interval=1,  # chosen: SB3's, every gradient step
+    ent_coef="auto_0.01",  # measured: SB3's α = 1 to start swamps rewards of 0.1 a step for ~200 k steps;
+    # from 0.01, h2v's best ISE 1.17 x DP (1.37 x from 1); target entropies −4 and an action gain did worse
 )
 
 TD3 = FAST.replace(
     name="td3",
     algo="td3",
     hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
-    learning_rate=1e-3,  # chosen: SB3's
+    hold_latency=1,  # the goal: ... and one that still settles with the sensor a step late
+    learning_rate=1e-3,  # chosen: SB3's; measured: 3e-4 and 1e-4 fell into h2v's rolling-over optimum alike
     tau=0.005,  # chosen: SB3's
+    action_noise=0.1,  # chosen: SB3's examples'; measured: 0.2 and 0.3 no better on h2v
 )
 
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
     hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
+    hold_latency=1,  # the goal: ... and one that still settles with the sensor a step late
     n_envs=64,  # chosen: the env is nearly free; PPO's batch is n_envs x rollout_steps
     net_arch=(64, 64),  # chosen: SB3's
     learning_rate=3e-4,  # chosen: SB3's

@@ -330,7 +330,14 @@ def train(
             )
         else:
             callbacks["evaluation"] = Evaluation(
-                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv", config.hold_band
+                eval_kwargs,
+                config.eval_freq,
+                out / "best.zip",
+                rule,
+                log,
+                out / "eval.csv",
+                config.hold_band,
+                config.hold_latency,
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
