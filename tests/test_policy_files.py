@@ -12,6 +12,7 @@ import pickle
 import subprocess
 import sys
 import zipfile
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,8 @@ from mjcyl.rollout import rollout
 from mjcyl.tasks import TASKS
 from mjcyl.training import FAST, train
 from mjcyl.training.callbacks import UntrustedFileError
+
+POLICIES = Path(str(resources.files("mjcyl") / "policies"))  # the installed package's
 
 
 class Payload:
@@ -151,6 +154,25 @@ def test_shipped_policies_act_as_through_dqn_load():
                 env = EllipticCylinderEnv(task=task, backend=backend)
                 episodes.append(rollout(env, load_policy(path, task, env.theta_ref, trust=trust)))
             assert np.array_equal(episodes[0].theta, episodes[1].theta), (task, backend)
+
+
+def test_shipped_smooth_policies_act_as_through_their_algorithms_load():
+    """Bit for bit: the actions of 4000 states, plain reading against SB3's own load."""
+    from mjcyl.control.trained import CONTINUOUS, algorithm_class, policy_actions
+
+    rng = np.random.default_rng(1)
+    shipped = [(task, algo) for task in TASKS for algo in CONTINUOUS if (POLICIES / f"{task}-{algo}.zip").is_file()]
+    assert shipped  # at least one is shipped (docs/training.md)
+    for task, algo in shipped:
+        path = POLICIES / f"{task}-{algo}.zip"
+        safe = read_policy(path)
+        trusted = algorithm_class(algo).load(path, device="cpu", custom_objects=INFERENCE_ONLY)
+        states = np.stack(
+            [rng.uniform(-1.0, 6.0, 4000), rng.uniform(-20.0, 20.0, 4000), np.full(4000, TASKS[task].theta_ref)], axis=1
+        ).astype(np.float32)
+        assert safe.spec.algo == algo and safe.mjcyl == trusted.mjcyl
+        wanted = trusted.predict(states, deterministic=True)[0][:, 0]
+        np.testing.assert_array_equal(policy_actions(safe, states), wanted)
 
 
 def test_what_plain_reading_refuses_it_says_and_names_the_flag(tmp_path):
