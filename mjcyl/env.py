@@ -70,7 +70,8 @@ class EllipticCylinderEnv(gym.Env):
 
     ## Info
     theta, omega (float64), tau (N m commanded; with a field, its torque at the start of the step),
-    tau_applied (N m, the actuator's torque at the end of the step: differs with lag or a field),
+    tau_applied (N m, the actuator's torque at the end of the step: differs with lag, a slew limit
+    or a field),
     x, z (center in m: x the horizontal travel since reset, z the height above the plane), time (s),
     normal_force and friction_force (N, the plane's force on the cylinder, friction along +x),
     contact ("rolling" | "slipping" | "airborne"), diverged, the reward terms, and for MuJoCo
@@ -80,7 +81,8 @@ class EllipticCylinderEnv(gym.Env):
     task ("v2v" | "h2v" | "h2h" | "v2h"), backend ("mujoco" | "analytic"), plant (an
     `analytic.Plant`; default the paper's ideal cylinder), or any of its values by name, which
     replace the plant's: mass (kg), a, b (m), tau_max (N m), viscous (N m s/rad), rolling_resistance
-    (m), friction (μ), actuator_lag (s), actuation ("torque" | "field"), magnet_angle (rad); reward
+    (m), friction (μ), actuator_lag (s), tau_rate_max (N m/s: the torque's slew limit, 0 none),
+    actuation ("torque" | "field"), magnet_angle (rad); reward
     ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
     "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad; override
     the task's), episode_steps (2048), width and height (pixels of the picture, 640 x 480).
