@@ -3,13 +3,12 @@ best-model selection, the algorithm recorded and read back, resume, and the CLI'
 
 import csv
 import json
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
 import pytest
 
+from mjcyl.cli import main
 from mjcyl.control import make_controller
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
 from mjcyl.control.trained import load_policy
@@ -114,17 +113,12 @@ def test_resume_goes_on_from_the_checkpoint(tmp_path):
         assert [int(r["timesteps"]) for r in rows(out / "eval.csv")][-1] == summary["timesteps"] // 1000 * 1000
 
 
-def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path):
-    base = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "600"]
+def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path, capsys):
+    base = ["train", "--task", "v2h", "--timesteps", "600"]
     sets = ["n_envs=4", "learning_starts=200", "eval_freq=600", "checkpoint_freq=600"]
-    out = subprocess.run(
-        [*base, "--algo", "td3", "--out", str(tmp_path / "run"), *(a for s in sets for a in ("--set", s))],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stderr[-2000:]
+    assert main([*base, "--algo", "td3", "--out", str(tmp_path / "run"), *(a for s in sets for a in ("--set", s))]) == 0
     used = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
     assert used["name"] == "td3" and used["algo"] == "td3" and used["n_envs"] == 4
-    out = subprocess.run([*base, "--algo", "td3", "--config", "fast"], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 2 and "trains DQN, not --algo td3" in out.stderr and "Traceback" not in out.stderr
+    capsys.readouterr()
+    assert main([*base, "--algo", "td3", "--config", "fast", "--out", str(tmp_path / "other")]) == 2
+    assert "trains DQN, not --algo td3" in capsys.readouterr().err
