@@ -122,3 +122,15 @@ def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path, caps
     capsys.readouterr()
     assert main([*base, "--algo", "td3", "--config", "fast", "--out", str(tmp_path / "other")]) == 2
     assert "trains DQN, not --algo td3" in capsys.readouterr().err
+
+
+def test_robustness_plays_the_shipped_smooth_policy_designed_for_the_nominal_cylinder():
+    """mjcyl robustness --controller td3: the policy shipped for v2h, nominal design, on a sweep point."""
+    from mjcyl.control.trained import shipped_continuous
+    from mjcyl.robustness import run_case, sweep_case
+
+    algo = shipped_continuous("v2h")
+    nominal = run_case(sweep_case(algo, "v2h", "analytic", "mass", 0.020))
+    assert nominal["success"] and 0 < nominal["torque_variation"] < 100, nominal
+    heavy = run_case(sweep_case(algo, "v2h", "analytic", "mass", 0.025))
+    assert heavy["ise"] != nominal["ise"] and heavy["torque_variation"] > 0
