@@ -9,18 +9,21 @@ import pytest
 
 
 def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_path):
-    """On v2h, where a smooth policy is shipped beside the DQN: its row next to the DQN's. (CI runs the
-    README's `mjcyl demo`, the h2v default, on its own.)"""
+    """On v2h, where a smooth policy is shipped beside the DQN: its row next to the DQN's; on the
+    analytic backend, for time. (CI runs the README's `mjcyl demo`, h2v on MuJoCo, on its own.)"""
     from mjcyl.control.trained import shipped_continuous
 
     exe = shutil.which("mjcyl")
     cmd = [exe] if exe else [sys.executable, "-m", "mjcyl.cli"]
     out = subprocess.run(
-        [*cmd, "demo", "--task", "v2h", "--out-dir", str(tmp_path)], capture_output=True, text=True, timeout=300
+        [*cmd, "demo", "--task", "v2h", "--backend", "analytic", "--out-dir", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == 0, out.stderr
     smooth = f"{shipped_continuous('v2h').upper()} (shipped policy)"
-    for row in ("DQN (shipped policy)", smooth, "DP optimum (mujoco)", "paper's RL (DQN)", "paper's SU (swing-up"):
+    for row in ("DQN (shipped policy)", smooth, "DP optimum (analytic)", "paper's RL (DQN)", "paper's SU (swing-up"):
         assert row in out.stdout
     assert (tmp_path / "demo.mp4").stat().st_size > 10_000
     assert (tmp_path / "demo_phase.png").stat().st_size > 10_000
