@@ -186,6 +186,9 @@ def test_what_plain_reading_refuses_it_says_and_names_the_flag(tmp_path):
     odd = rewrite(shipped_policy("h2v"), tmp_path / "odd.zip", change_kwargs)
     with pytest.raises(UnsafePolicyError, match=r"activation .*evil.*--trust-policy"):
         read_policy(odd)
+    with pytest.raises(UnsafePolicyError, match=r"activation .*evil.*--trust-policy"):
+        load_policy(odd, "h2v", np.pi / 2)
+    assert load_policy(odd, "h2v", np.pi / 2, trust=True).meta["task"] == "h2v"  # the flag loads it
     (tmp_path / "junk.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a zip"):
         read_policy(tmp_path / "junk.zip")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mjcyl.control.policy_file import read_policy, read_spec
+from mjcyl.control.policy_file import UnsafePolicyError, read_policy, read_spec
 
 ALGORITHMS = ("dqn", "sac", "td3", "ppo")
 CONTINUOUS = ("sac", "td3", "ppo")  # actions: a torque in τ_max, Box(−1, 1)
@@ -137,7 +137,12 @@ def load_policy(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"policy file {str(path)!r} not found")
-    found = read_spec(path).algo
+    try:
+        found = read_spec(path).algo
+    except UnsafePolicyError:
+        if not trust:
+            raise
+        found = algo or "dqn"  # a file plain reading cannot describe: SB3's load says if it is not one
     if algo is not None and found != algo:
         raise ValueError(f"{str(path)!r} holds a {found.upper()} policy, not a {algo.upper()} one")
     model = _load_trusted(path, found) if trust else read_policy(path)
