@@ -239,13 +239,13 @@ def robustness(
         raise ValueError(f"unknown controller {controller!r}; valid: {list(CONTROLLERS)}")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
-    if policy is not None and controller not in ("dqn", "sac", "td3", "ppo"):
+    from mjcyl.control.trained import ALGORITHMS, CONTINUOUS, shipped_policy
+
+    if policy is not None and controller not in ALGORITHMS:
         raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")
     if policy == "robust" and controller != "dqn":
         raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
-    if policy == "robust" or (policy is None and controller in ("sac", "td3", "ppo")):
-        from mjcyl.control.trained import shipped_policy
-
+    if policy == "robust" or (policy is None and controller in CONTINUOUS):
         policy = shipped_policy(task, "robust" if policy else controller)  # named, so its digest is in the key
     if policy is not None and not Path(policy).is_file():
         raise FileNotFoundError(f"policy file {str(policy)!r} not found")

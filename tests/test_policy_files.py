@@ -12,7 +12,6 @@ import pickle
 import subprocess
 import sys
 import zipfile
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import torch
 from stable_baselines3 import DQN
 
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
-from mjcyl.control.trained import INFERENCE_ONLY, load_policy, shipped_policy
+from mjcyl.control.trained import INFERENCE_ONLY, load_policy, policies_folder, shipped_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.evaluate import evaluate
 from mjcyl.rollout import rollout
@@ -29,7 +28,7 @@ from mjcyl.tasks import TASKS
 from mjcyl.training import FAST, train
 from mjcyl.training.callbacks import UntrustedFileError
 
-POLICIES = Path(str(resources.files("mjcyl") / "policies"))  # the installed package's
+POLICIES = policies_folder()  # the installed package's
 
 
 class Payload:

@@ -96,7 +96,7 @@ class SafePolicy:
 
 def read_spec(path: str | Path) -> PolicyFile:
     """What the SB3 zip at `path` says of itself, read as plain data (its algorithm, network, record)."""
-    return _read(Path(path))[0]
+    return _read(Path(path), weights=False)[0]
 
 
 def read_policy(path: str | Path) -> SafePolicy:
@@ -115,7 +115,7 @@ def read_policy(path: str | Path) -> SafePolicy:
     return SafePolicy(build(spec, state, path), spec)
 
 
-def _read(path: Path) -> tuple[PolicyFile, bytes]:
+def _read(path: Path, weights: bool = True) -> tuple[PolicyFile, bytes | None]:
     name = repr(str(path))
     try:
         archive = zipfile.ZipFile(path)
@@ -130,7 +130,7 @@ def _read(path: Path) -> tuple[PolicyFile, bytes]:
             spec = policy_spec(data)
         except UnsafePolicyError as error:
             raise UnsafePolicyError(f"{name}: {error}") from None
-        return spec, _member(archive, "policy.pth", name)
+        return spec, _member(archive, "policy.pth", name) if weights else None
 
 
 def policy_spec(data: dict) -> PolicyFile:

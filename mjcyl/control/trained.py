@@ -28,6 +28,11 @@ INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_st
 SHIPPED = (None, "robust", *CONTINUOUS)
 
 
+def policies_folder() -> Path:
+    """Where the shipped policies are: the installed package's mjcyl/policies."""
+    return Path(str(resources.files("mjcyl") / "policies"))
+
+
 def shipped_policy(task: str, variant: str | None = None) -> Path:
     """The policy shipped in the package for `task`: mjcyl/policies/<task>.zip, the DQN trained on
     the ideal plant; variant "robust": <task>-robust.zip, the DQN trained under the lab set's
@@ -36,7 +41,7 @@ def shipped_policy(task: str, variant: str | None = None) -> Path:
     if variant not in SHIPPED:
         raise ValueError(f"unknown shipped policy {variant!r}; valid: none, {', '.join(map(repr, SHIPPED[1:]))}")
     name = f"{task}.zip" if variant is None else f"{task}-{variant}.zip"
-    folder = Path(str(resources.files("mjcyl") / "policies"))
+    folder = policies_folder()
     path = folder / name
     if not path.is_file():
         shipped = sorted(p.stem for p in folder.glob(f"{task}-*.zip") if p.stem.split("-", 1)[1] in CONTINUOUS)
@@ -51,57 +56,60 @@ def shipped_policy(task: str, variant: str | None = None) -> Path:
 
 def shipped_continuous(task: str) -> str | None:
     """The algorithm of the continuous policy shipped for `task` (the best one measured), or None."""
-    folder = Path(str(resources.files("mjcyl") / "policies"))
+    folder = policies_folder()
     return next((algo for algo in CONTINUOUS if (folder / f"{task}-{algo}.zip").is_file()), None)
 
 
-class DQNController:
-    """Greedy actions, argmax_a Q(obs, a), of a DQN on the observation (θ, ω, θ_ref), or, for a
-    network trained with the previous action as an input (a 4-entry observation), (θ, ω, θ_ref, the
-    torque of its own last action in τ_max: −1/0/+1, 0 at the start), which it follows itself."""
+class _Trained:
+    """What both trained controllers share: the model and its `mjcyl` record, and the observation
+    (θ, ω, θ_ref), or for a network trained with the previous action as an input (a 4-entry
+    observation) (θ, ω, θ_ref, the torque of its own last action in τ_max, 0 at the start), which
+    it follows itself."""
+
+    def __init__(self, model, network: torch.nn.Module, theta_ref: float, path: Path | None) -> None:
+        self.model, self.theta_ref, self.path = model, float(theta_ref), path
+        self.meta = getattr(model, "mjcyl", None) or {}
+        self.previous_action = int(network.observation_space.shape[0]) == 4
+        self.reset()
+
+    def reset(self) -> None:
+        self.last = 0.0
+
+    def _act(self, theta: float, omega: float):
+        """The policy's action for the reading (θ, ω), and the network's next last-action input."""
+        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        return policy_actions(self.model, np.array([row], dtype=np.float32))[0]
+
+
+class DQNController(_Trained):
+    """Greedy actions, argmax_a Q(obs, a), of a DQN (0/1/2: −τ_max/0/+τ_max)."""
 
     action_type = "discrete"
 
     def __init__(self, model, theta_ref: float, path: Path | None = None) -> None:
-        self.model, self.theta_ref, self.path = model, float(theta_ref), path
-        self.meta = getattr(model, "mjcyl", None) or {}
-        self.previous_action = int(model.q_net.observation_space.shape[0]) == 4
-        self.reset()
-
-    def reset(self) -> None:
-        self.last = 0.0
+        super().__init__(model, model.q_net, theta_ref, path)
 
     def __call__(self, theta: float, omega: float) -> int:
-        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
-        obs = torch.as_tensor(np.array([row], dtype=np.float32))
-        with torch.no_grad():  # what model.predict(deterministic=True) does, without its overhead
-            action = int(self.model.q_net(obs).argmax())
+        action = int(self._act(theta, omega))
         self.last = float(action - 1)
         return action
 
 
-class ActorController:
+class ActorController(_Trained):
     """The deterministic action of a continuous-action policy (SAC, TD3, PPO) trained on torques in
-    units of τ_max: the actor's output for (θ, ω, θ_ref[, its own last action]) clipped to [−1, 1]
-    (PPO's Gaussian mean is not squashed; SB3's predict clips it the same way), times `tau_max`,
-    the torque limit of the env it plays on [N m]."""
+    units of τ_max: the actor's output clipped to [−1, 1] (PPO's Gaussian mean is not squashed;
+    SB3's predict clips it the same way), times `tau_max`, the torque limit of the env it plays on
+    [N m]."""
 
     action_type = "continuous"
 
     def __init__(self, model, theta_ref: float, tau_max: float, path: Path | None = None) -> None:
-        self.model, self.theta_ref, self.tau_max, self.path = model, float(theta_ref), float(tau_max), path
-        self.meta = getattr(model, "mjcyl", None) or {}
-        self.policy = model.policy
-        self.policy.set_training_mode(False)
-        self.previous_action = int(self.policy.observation_space.shape[0]) == 4
-        self.reset()
-
-    def reset(self) -> None:
-        self.last = 0.0
+        model.policy.set_training_mode(False)
+        super().__init__(model, model.policy, theta_ref, path)
+        self.tau_max = float(tau_max)
 
     def __call__(self, theta: float, omega: float) -> float:
-        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
-        self.last = float(policy_actions(self.model, np.array([row], dtype=np.float32))[0])
+        self.last = float(self._act(theta, omega))
         return self.last * self.tau_max
 
 
@@ -137,15 +145,18 @@ def load_policy(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"policy file {str(path)!r} not found")
-    try:
-        found = read_spec(path).algo
-    except UnsafePolicyError:
-        if not trust:
-            raise
-        found = algo or "dqn"  # a file plain reading cannot describe: SB3's load says if it is not one
+    if trust:
+        try:
+            found = read_spec(path).algo
+        except UnsafePolicyError:  # a file plain reading cannot describe: SB3's load says if it is not one
+            found = algo or "dqn"
+    else:
+        model = read_policy(path)
+        found = model.spec.algo
     if algo is not None and found != algo:
         raise ValueError(f"{str(path)!r} holds a {found.upper()} policy, not a {algo.upper()} one")
-    model = _load_trusted(path, found) if trust else read_policy(path)
+    if trust:
+        model = _load_trusted(path, found)
     controller = make_policy_controller(model, theta_ref, tau_max, path)
     # One torch thread: one observation through a 256 x 256 MLP takes tens of µs on one, but
     # milliseconds when its threads wait for a core that other work holds.
