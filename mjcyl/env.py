@@ -49,8 +49,9 @@ class EllipticCylinderEnv(gym.Env):
     `reward="normalized"` (paper eq. 2): 2 if |θ − θ_ref| < 0.001 and |θ̇| < 0.001; 1 if
     |θ − θ_ref| < 0.02; else −[(π (θ − θ_ref)/(θ_ref − θ0))² + 0.025 θ̇² + 4000 τ²], with θ0
     the task's start angle. `reward="basic"` (eq. 1): 2 if |e| < 0.01 and |θ̇| < 1; 1 if |e| < 0.05;
-    else −(e² + 0.1 θ̇² + 0.001 τ²). `info` holds each term: reward_bonus, reward_angle,
-    reward_velocity, reward_torque.
+    else −(e² + 0.1 θ̇² + 0.001 τ²). `reward="graded"`: eq. 2, but 2 − |e|/0.02 for |e| < 0.02 at
+    any speed (a hold that pays more the closer it is). `reward="ise"`: eq. 2's angle term alone,
+    everywhere. `info` holds each term: reward_bonus, reward_angle, reward_velocity, reward_torque.
 
     ## Starting State
     The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
@@ -83,7 +84,7 @@ class EllipticCylinderEnv(gym.Env):
     replace the plant's: mass (kg), a, b (m), tau_max (N m), viscous (N m s/rad), rolling_resistance
     (m), friction (μ), actuator_lag (s), tau_rate_max (N m/s: the torque's slew limit, 0 none),
     actuation ("torque" | "field"), magnet_angle (rad); reward
-    ("normalized" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
+    ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
     "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad; override
     the task's), episode_steps (2048), width and height (pixels of the picture, 640 x 480).
     """
@@ -119,8 +120,8 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
         self.theta0 = _finite("theta0", spec.theta0 if theta0 is None else theta0)
         self.theta_ref = _finite("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
-        if reward == "normalized" and self.theta_ref == self.theta0:
-            raise ValueError("reward 'normalized' divides by theta_ref - theta0: they must differ")
+        if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
+            raise ValueError(f"reward {reward!r} divides by theta_ref - theta0: they must differ")
 
         self.task, self.reward_name, self.action_type = task, reward, action_type
         self.render_mode = render_mode

@@ -1,4 +1,5 @@
-"""The paper's rewards, eq. 1 ("basic") and the distance-normalized eq. 2 ("normalized"), and "ise".
+"""The paper's rewards, eq. 1 ("basic") and the distance-normalized eq. 2 ("normalized"), eq. 2 with a
+graded band ("graded"), and "ise".
 
 Each returns (reward, terms); terms holds the in-band bonus and the three penalty terms of the
 "otherwise" branch (angle, velocity, torque), computed always so they can be logged. Every function
@@ -35,6 +36,17 @@ def normalized(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: fl
     return _combine(_bonus(e, omega, 0.001, 0.001, 0.02), terms)
 
 
+def graded(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
+    """Eq. 2 with its bands graded: 2 − |e| / 0.02 if |e| < 0.02 (1 at the wide band's edge, 2 at the
+    target, at any speed), else eq. 2's penalty. Eq. 2's bands are flat: with exploration noise its
+    tight band (which also wants |ω| < 0.001) is never met, so a hold anywhere within 20 mrad earns
+    the same and nothing teaches a smooth policy to centre it."""
+    reward, terms = normalized(theta, omega, tau, theta_ref, theta0)
+    closeness = 1.0 - abs(theta - theta_ref) / 0.02
+    terms["reward_bonus"] = np.where(closeness > 0, 1.0 + closeness, 0.0)
+    return np.where(closeness > 0, 1.0 + closeness, reward), terms
+
+
 def ise(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
     """Eq. 2's angle term alone, −(π e / (θ_ref − θ0))², everywhere: no bands, no velocity or torque
     terms. An episode's return is then −π² Σ e² / (θ_ref − θ0)², the ISE the metrics score (less
@@ -60,4 +72,4 @@ def _combine(bonus: ArrayLike, terms: dict):
     return np.where(bonus > 0, bonus, penalty), terms
 
 
-REWARDS = {"basic": basic, "normalized": normalized, "ise": ise}
+REWARDS = {"basic": basic, "normalized": normalized, "graded": graded, "ise": ise}

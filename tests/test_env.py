@@ -132,7 +132,7 @@ def test_divergence_truncates_and_says_so(backend):
         ({"tau_max": float("inf")}, "tau_max"),
         ({"task": "up"}, "valid: \\['h2h', 'h2v', 'v2h', 'v2v'\\]"),
         ({"backend": "bullet"}, "valid: \\['mujoco', 'analytic'\\]"),
-        ({"reward": "dense"}, "valid: \\['basic', 'ise', 'normalized'\\]"),
+        ({"reward": "dense"}, "valid: \\['basic', 'graded', 'ise', 'normalized'\\]"),
         ({"action_type": "box"}, "valid: \\['discrete', 'continuous'\\]"),
         ({"render_mode": "ansi"}, "render_mode"),
         ({"theta0": 1.0, "theta_ref": 1.0}, "differ"),
@@ -175,6 +175,10 @@ def test_rewards_hand_computed():
     assert r == pytest.approx(-4 * e**2 - 0.1 - 0.004) and t["reward_bonus"] == 0.0
     assert rewards.normalized(math.pi / 2 + 0.0005, 0.0005, 1e-3, math.pi / 2, 0.0)[0] == 2.0
     assert rewards.normalized(math.pi / 2 + 0.015, 3.0, 1e-3, math.pi / 2, 0.0)[0] == 1.0
+    # graded: 2 − |e|/0.02 inside 20 mrad at any speed, eq. 2's penalty outside
+    assert rewards.graded(math.pi / 2 - 0.005, 3.0, 1e-3, math.pi / 2, 0.0)[0] == pytest.approx(1.75)
+    assert rewards.graded(math.pi / 2, 0.0, 0.0, math.pi / 2, 0.0)[0] == 2.0
+    assert rewards.graded(1.0, 2.0, 1e-3, math.pi / 2, 0.0)[0] == pytest.approx(-4 * e**2 - 0.1 - 0.004)
     # eq. 1
     assert rewards.basic(1.005, 0.5, 0.0, 1.0, 0.0)[0] == 2.0
     assert rewards.basic(1.04, 5.0, 0.0, 1.0, 0.0)[0] == 1.0

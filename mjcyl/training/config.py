@@ -207,7 +207,7 @@ SAC = FAST.replace(
     algo="sac",
     hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
     hold_latency=1,  # the goal: ... and one that still settles with the sensor a step late
-    learning_rate=3e-4,  # measured: 1e-3 (RL Zoo's Pendulum) left the rolling-over optimum sooner, held worse
+    learning_rate=3e-4,  # measured: 1e-3 (RL Zoo's Pendulum) left the push-and-rock optimum sooner, held worse
     tau=0.005,  # chosen: SB3's Polyak averaging
     target_update_interval=1,  # chosen: SB3's, every gradient step
     ent_coef="auto_0.01",  # measured: SB3's α = 1 to start swamps rewards of 0.1 a step for ~200 k steps;
@@ -219,7 +219,7 @@ TD3 = FAST.replace(
     algo="td3",
     hold_band=SMOOTH_HOLD,  # the goal: best.zip and the stop want the hold within it
     hold_latency=1,  # the goal: ... and one that still settles with the sensor a step late
-    learning_rate=1e-3,  # chosen: SB3's; measured: 3e-4 and 1e-4 fell into h2v's rolling-over optimum alike
+    learning_rate=1e-3,  # chosen: SB3's; measured: 3e-4 and 1e-4 fell into h2v's push-and-rock optimum alike
     tau=0.005,  # chosen: SB3's
     action_noise=0.1,  # chosen: SB3's examples'; measured: 0.2 and 0.3 no better on h2v
 )
