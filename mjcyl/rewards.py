@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 ArrayLike = float | np.ndarray
+WIDE_BAND = 0.02  # rad: eq. 2's wide band (also mjcyl.metrics' settling band)
 
 
 def basic(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
@@ -33,7 +34,7 @@ def normalized(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: fl
         "reward_velocity": -0.025 * omega * omega,
         "reward_torque": -4000.0 * tau * tau,
     }
-    return _combine(_bonus(e, omega, 0.001, 0.001, 0.02), terms)
+    return _combine(_bonus(e, omega, 0.001, 0.001, WIDE_BAND), terms)
 
 
 def graded(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
@@ -42,7 +43,7 @@ def graded(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float,
     tight band (which also wants |ω| < 0.001) is never met, so a hold anywhere within 20 mrad earns
     the same and nothing teaches a smooth policy to centre it."""
     reward, terms = normalized(theta, omega, tau, theta_ref, theta0)
-    closeness = 1.0 - abs(theta - theta_ref) / 0.02
+    closeness = 1.0 - abs(theta - theta_ref) / WIDE_BAND
     terms["reward_bonus"] = np.where(closeness > 0, 1.0 + closeness, 0.0)
     return np.where(closeness > 0, 1.0 + closeness, reward), terms
 
