@@ -10,7 +10,9 @@ import math
 
 import numpy as np
 
-SETTLE_BAND = 0.02  # rad: |e| within this counts as settled (the paper's normalized-reward band)
+from mjcyl.rewards import WIDE_BAND
+
+SETTLE_BAND = WIDE_BAND  # rad: |e| within this counts as settled (the paper's normalized-reward band)
 ERROR_BAND_WINDOW = 5.0  # s: the error band is max |e| over the last this many seconds
 METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches", "torque_variation")
 

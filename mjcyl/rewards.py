@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 ArrayLike = float | np.ndarray
-WIDE_BAND = 0.02  # rad: eq. 2's wide band (also mjcyl.metrics' settling band)
+WIDE_BAND = 0.02  # rad: eq. 2's wide band (mjcyl.metrics' settling band too)
 
 
 def basic(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
@@ -42,10 +42,9 @@ def graded(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float,
     target, at any speed), else eq. 2's penalty. Eq. 2's bands are flat: with exploration noise its
     tight band (which also wants |ω| < 0.001) is never met, so a hold anywhere within 20 mrad earns
     the same and nothing teaches a smooth policy to centre it."""
-    reward, terms = normalized(theta, omega, tau, theta_ref, theta0)
+    _, terms = normalized(theta, omega, tau, theta_ref, theta0)
     closeness = 1.0 - abs(theta - theta_ref) / WIDE_BAND
-    terms["reward_bonus"] = np.where(closeness > 0, 1.0 + closeness, 0.0)
-    return np.where(closeness > 0, 1.0 + closeness, reward), terms
+    return _combine(np.where(closeness > 0, 1.0 + closeness, 0.0), terms)
 
 
 def ise(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float, theta0: float):
