@@ -95,13 +95,17 @@ def _key() -> bytes:
     path = cache_dir() / KEY_FILE
     if not path.is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
+        # written whole under another name, then linked into place (which fails if the key exists):
+        # a process making it at the same time reads the whole key, never an empty or a half-written one
+        descriptor, temp = tempfile.mkstemp(dir=path.parent, prefix=".signing-")  # mode 0600
         try:
-            descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        except FileExistsError:  # another process made it first
-            pass
-        else:
             with os.fdopen(descriptor, "wb") as f:
                 f.write(secrets.token_bytes(32))
+            os.link(temp, path)
+        except FileExistsError:  # another process made it first
+            pass
+        finally:
+            os.unlink(temp)
     return path.read_bytes()
 
 

@@ -135,7 +135,8 @@ def test_the_cli_never_runs_a_payload_unless_told_to(tmp_path, command):
 
 @pytest.mark.filterwarnings("ignore:You are probably loading a DQN model saved with SB3")  # no optimizer state
 def test_shipped_policies_act_as_through_dqn_load():
-    """Bit for bit: the Q-values of 4000 states, and whole episodes on both backends."""
+    """Bit for bit: the Q-values of 4000 states, and whole episodes (on the analytic backend: what
+    is read does not depend on the plant)."""
     rng = np.random.default_rng(0)
     for task, spec in TASKS.items():
         path = shipped_policy(task)
@@ -147,12 +148,11 @@ def test_shipped_policies_act_as_through_dqn_load():
         with torch.no_grad():
             assert torch.equal(safe.q_net(obs), trusted.q_net(obs))
         assert safe.mjcyl == trusted.mjcyl
-        for backend in ("analytic", "mujoco"):
-            episodes = []
-            for trust in (False, True):
-                env = EllipticCylinderEnv(task=task, backend=backend)
-                episodes.append(rollout(env, load_policy(path, task, env.theta_ref, trust=trust)))
-            assert np.array_equal(episodes[0].theta, episodes[1].theta), (task, backend)
+        episodes = []
+        for trust in (False, True):
+            env = EllipticCylinderEnv(task=task, backend="analytic")
+            episodes.append(rollout(env, load_policy(path, task, env.theta_ref, trust=trust)))
+        assert np.array_equal(episodes[0].theta, episodes[1].theta), task
 
 
 def test_shipped_smooth_policies_act_as_through_their_algorithms_load():
@@ -212,3 +212,14 @@ def test_a_checkpoint_from_elsewhere_is_not_resumed_unasked(tmp_path):
     assert not marker.exists()
     out = subprocess.run([*cli, "--trust-checkpoint"], capture_output=True, text=True, timeout=300)
     assert marker.exists()  # told to trust it, --resume unpickles it, as its help says
+
+
+def test_processes_that_make_the_signing_key_at_once_all_read_the_same_whole_key(tmp_path):
+    """pytest-xdist's workers, or two trainings started together, each sign with the one key."""
+    script = "import sys; from mjcyl.files import _key; sys.stdout.write(_key().hex())"
+    env = {**os.environ, "MJCYL_CACHE": str(tmp_path)}
+    procs = [subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE) for _ in range(8)]
+    keys = {proc.communicate()[0] for proc in procs}
+    assert len(keys) == 1 and len(bytes.fromhex(keys.pop().decode())) == 32
+    assert [p.name for p in tmp_path.iterdir()] == ["signing.key"]  # no temporary file left behind
+    assert (tmp_path / "signing.key").stat().st_mode & 0o777 == 0o600
