@@ -72,7 +72,8 @@ class AnalyticVectorEnv(VectorEnv):
     Each env's episode runs on `plant` (or the env's values by name) with the values in `ranges`
     ({name: (low, high)}, SI) drawn uniformly at its start; the sensor adds N(0, σ²) noise to θ and θ̇
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
-    first held until then), as the wrappers SensorNoise and Latency do. `info` holds the true
+    first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
+    lag is drawn uniformly from 0…`latency` steps at its episode's start. `info` holds the true
     theta and omega, tau (N m asked for) and the reward terms, as arrays. Starts: `starts` (None: the
     task's start at rest).
     """
@@ -94,6 +95,7 @@ class AnalyticVectorEnv(VectorEnv):
         sensor_noise: tuple[float, float] = (0.0, 0.0),
         latency: int = 0,
         previous_action: bool = False,
+        latency_mix: bool = False,
         backend: str = "analytic",
         **parameters,
     ) -> None:
@@ -125,6 +127,8 @@ class AnalyticVectorEnv(VectorEnv):
         self.episode_steps, self.starts = episode_steps, starts
         self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
         self.previous_action = bool(previous_action)
+        self.latency_mix = bool(latency_mix)
+        self.lag = np.full(num_envs, latency)  # each env's latency this episode
 
         big = np.finfo(np.float32).max
         size = 4 if self.previous_action else 3
@@ -213,6 +217,8 @@ class AnalyticVectorEnv(VectorEnv):
         if s is not None:
             explore = index[rng.random(index.size) >= s.p_task]
             self.theta[explore], self.omega[explore] = s.sample(rng, explore.size, self.plant.take(explore).cylinder)
+        if self.latency_mix:
+            self.lag[index] = rng.integers(0, self.latency + 1, index.size)
         self._sense(index, fill=True)
 
     def _sense(self, index: np.ndarray, fill: bool) -> None:
@@ -227,7 +233,7 @@ class AnalyticVectorEnv(VectorEnv):
             self._readings[-1] = reading
 
     def _observation(self) -> np.ndarray:
-        seen = self._readings[0]
+        seen = self._readings[self.latency - self.lag, np.arange(self.num_envs)]  # each env's lag steps ago
         columns = [seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)]
         if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
             columns.append(self.last_command)

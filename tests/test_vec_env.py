@@ -139,6 +139,14 @@ def test_sensor_noise_is_seeded_and_has_its_sigma_latency_shifts_by_k_steps():
     late, true = run(1, latency=k)
     np.testing.assert_array_equal(late[k:], true[:-k].astype(np.float32))  # exactly k steps old
     np.testing.assert_array_equal(late[:k], np.broadcast_to(true[0].astype(np.float32), late[:k].shape))
+    mixed, true = run(1, latency=k, latency_mix=True)  # no episode ends in 300 steps: one lag per env
+    np.testing.assert_array_equal(true, run(1)[1])  # the draw of lags leaves the plant's trajectory alone
+    lags = []
+    for i in range(64):  # each env's readings are exactly some lag in 0…k old, the first held until then
+        lag = next(d for d in range(k + 1) if np.array_equal(mixed[d:, i], true[: len(true) - d, i].astype(np.float32)))
+        np.testing.assert_array_equal(mixed[:lag, i], np.broadcast_to(true[0, i].astype(np.float32), (lag, 2)))
+        lags.append(lag)
+    assert set(lags) == set(range(k + 1))  # every lag occurs among 64 envs
 
 
 @pytest.mark.parametrize("actuation", ["torque", "field"])

@@ -60,6 +60,7 @@ class TrainConfig:
     sensor_noise: tuple[float, float] = (0.0, 0.0)  # training sensor's (σθ rad, σω rad/s)
     latency: int = 0  # control steps the training sensor's reading lags
     previous_action: bool = False  # the last action's torque (in τ_max) as a fourth input
+    latency_mix: bool = False  # each training episode's lag drawn from 0…latency steps, not always latency
     eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
     # -- the algorithm: "dqn" (the three actions) or "sac", "td3", "ppo" (a torque in τ_max, Box(−1, 1)) --
     algo: str = "dqn"

@@ -158,6 +158,7 @@ def sensor_kwargs(config: TrainConfig) -> dict:
         "sensor_noise": tuple(config.sensor_noise),
         "latency": config.latency,
         "previous_action": config.previous_action,
+        "latency_mix": config.latency_mix,
     }
 
 
