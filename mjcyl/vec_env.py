@@ -112,6 +112,8 @@ class AnalyticVectorEnv(VectorEnv):
             raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
         if not (isinstance(latency, int) and latency >= 0):
             raise ValueError(f"latency must be an int >= 0 (control steps), got {latency!r}")
+        if latency_mix and latency < 1:
+            raise ValueError("latency_mix draws each episode's lag from 0…latency: give latency >= 1 too")
         if len(sensor_noise) != 2 or not all(math.isfinite(s) and s >= 0 for s in sensor_noise):
             raise ValueError(f"sensor_noise must be (sigma_theta, sigma_omega), finite and >= 0, got {sensor_noise!r}")
         spec = get_task(task)

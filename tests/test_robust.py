@@ -30,7 +30,8 @@ def test_the_previous_action_is_the_last_torque_in_tau_max_and_zero_at_a_start()
 
 
 def test_a_robust_policy_is_read_as_plain_data_and_plays_its_last_action(tmp_path):
-    config = ROBUST.replace(learning_starts=200, eval_freq=400, n_envs=4, buffer_size=2000, checkpoint_freq=10**6)
+    # one evaluation on the lab's cylinders (it picks best.zip; each costs ~20 s, whatever the number of cylinders)
+    config = ROBUST.replace(learning_starts=200, eval_freq=800, n_envs=4, buffer_size=2000, checkpoint_freq=10**6)
     train("h2v", config=config, timesteps=800, out=tmp_path, progress=False)
     plain = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2)
     assert plain.previous_action

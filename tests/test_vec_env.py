@@ -68,6 +68,8 @@ def test_bad_input_raises():
         AnalyticVecEnv(0)
     with pytest.raises(ValueError, match="unknown reward"):
         AnalyticVecEnv(2, reward="dense")
+    with pytest.raises(ValueError, match="give latency >= 1 too"):
+        AnalyticVecEnv(2, latency_mix=True)
     venv = AnalyticVecEnv(2)
     venv.reset()
     with pytest.raises(ValueError, match="invalid actions"):
