@@ -134,3 +134,11 @@ def test_robustness_plays_the_shipped_smooth_policy_designed_for_the_nominal_cyl
     assert nominal["success"] and 0 < nominal["torque_variation"] < 100, nominal
     heavy = run_case(sweep_case(algo, "v2h", "analytic", "mass", 0.025))
     assert heavy["ise"] != nominal["ise"] and heavy["torque_variation"] > 0
+
+
+def test_td3_latency_trains_on_episodes_zero_or_one_step_late(tmp_path):
+    summary = train("v2v", config=tiny("td3-latency"), timesteps=1000, out=tmp_path, progress=False)
+    used = json.loads((tmp_path / "config.json").read_text())["config"]
+    assert summary["algo"] == "td3" and used["latency"] == 1 and used["latency_mix"] and used["reward"] == "graded"
+    with pytest.raises(ValueError, match="analytic vector env only"):  # the mix is the vector env's
+        train("v2v", backend="mujoco", config=tiny("td3-latency"), timesteps=1000, out=tmp_path / "m", progress=False)

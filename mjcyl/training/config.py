@@ -225,6 +225,15 @@ TD3 = FAST.replace(
     action_noise=0.1,  # chosen: SB3's examples'; measured: 0.2 and 0.3 no better on h2v
 )
 
+TD3_LATENCY = TD3.replace(
+    name="td3-latency",
+    reward="graded",  # measured: eq. 2 pays alike anywhere within 20 mrad, and v2v's holds sat 7-15 mrad off
+    latency=1,  # measured: trained on a perfect sensor the v2v hold drifts out one step late; always one
+    latency_mix=True,  # step late it chatters; each episode 0 or 1 step late holds both
+    action_penalty=0.3,  # measured: 0.1 never held one step late; 0.3 did (v2v, seed 0)
+    # learning_rate stays td3's 1e-3; measured: with 3e-4, 2 of 5 v2v seeds met every goal, with 1e-3 5 of 5
+)
+
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
@@ -238,7 +247,7 @@ PPO = FAST.replace(
     log_std_init=-1.0,  # chosen: σ 0.37 τ_max to start
 )
 
-CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, PPO)}
+CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, PPO)}
 
 
 def get_config(name: str) -> TrainConfig:
