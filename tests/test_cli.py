@@ -85,6 +85,16 @@ def test_the_cli_grids_are_the_studys():
     assert cli.GRIDS == study.GRIDS and cli.EXECUTORS == study.EXECUTORS
 
 
+def test_the_cli_configs_are_the_trainings():
+    """mjcyl train --config lists its choices by hand (the CLI imports torch only when it trains)."""
+    from mjcyl.cli import build_parser
+    from mjcyl.training.config import CONFIGS
+
+    subcommands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    (config,) = (a for a in subcommands.choices["train"]._actions if "--config" in a.option_strings)
+    assert sorted(config.choices) == sorted(CONFIGS)
+
+
 def test_the_cli_plant_options_are_the_plants():
     from analytic import Plant
     from mjcyl import cli
