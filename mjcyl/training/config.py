@@ -73,6 +73,10 @@ class TrainConfig:
     log_std_init: float = 0.0  # SAC (with gSDE), PPO: the exploration noise's initial log σ
     action_noise: float = 0.1  # TD3: σ of the Gaussian noise added to each action (in τ_max)
     policy_delay: int = 2  # TD3: critic updates per actor update
+    # TD3's actor loss (mjcyl.training.td3): += saturation_penalty · mean ½ relu(|u| − 3)², u its pre-tanh
+    saturation_penalty: float = 0.0  # output; with action_search K > 0, += search_weight · mean (a − a_best)²
+    action_search: int = 0  # where the best of K evenly spaced torques has a higher Q1 than the actor's a
+    search_weight: float = 1.0
     target_policy_noise: float = 0.2  # TD3: σ of the smoothing noise on the target action
     target_noise_clip: float = 0.5  # TD3: that noise's clip
     rollout_steps: int = 2048  # PPO: steps per env between updates (SB3's n_steps)
@@ -85,6 +89,10 @@ class TrainConfig:
             raise ValueError(f"unknown inputs {self.inputs!r}; valid: {list(INPUTS)}")
         if self.algo not in ALGORITHMS:
             raise ValueError(f"unknown algo {self.algo!r}; valid: {list(ALGORITHMS)}")
+        if (self.saturation_penalty or self.action_search) and self.algo != "td3":
+            raise ValueError("saturation_penalty and action_search are for td3 (its actor's loss)")
+        if self.action_search == 1 or self.action_search < 0:
+            raise ValueError(f"action_search: 0 (off) or at least 2 torques, got {self.action_search}")
         if self.action_penalty and self.algo == "dqn":
             raise ValueError("action_penalty is for the continuous algorithms (sac, td3, ppo)")
 

@@ -39,6 +39,7 @@ from mjcyl.training.callbacks import (
 )
 from mjcyl.training.config import FAST, TrainConfig
 from mjcyl.training.features import TaskScaling
+from mjcyl.training.td3 import SearchTD3
 from mjcyl.vec_env import AnalyticVecEnv, Starts
 
 
@@ -162,6 +163,13 @@ def sensor_kwargs(config: TrainConfig) -> dict:
     }
 
 
+def algorithm(config: TrainConfig):
+    """The class that trains `config`: SB3's, or SearchTD3 where a TD3 config adds to the actor's loss."""
+    if config.algo == "td3" and (config.saturation_penalty or config.action_search):
+        return SearchTD3
+    return algorithm_class(config.algo)
+
+
 def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None):
     """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.training.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
@@ -222,9 +230,15 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
             "target_policy_noise": config.target_policy_noise,
             "target_noise_clip": config.target_noise_clip,
         }
+        if algorithm(config) is SearchTD3:
+            specific.update(
+                saturation_penalty=config.saturation_penalty,
+                action_search=config.action_search,
+                search_weight=config.search_weight,
+            )
     else:
         specific = {**off_policy, "target_update_interval": config.target_update_interval}
-    model = algorithm_class(config.algo)("MlpPolicy", venv, **specific, **common)
+    model = algorithm(config)("MlpPolicy", venv, **specific, **common)
     if config.algo == "dqn":
         model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
     return model
@@ -292,7 +306,7 @@ def train(
         # then brings back its contents); the saved class would make it warn that n_steps is ignored
         off_policy = config.algo != "ppo"
         custom = {"replay_buffer_class": None} if off_policy else {}
-        model = algorithm_class(config.algo).load(
+        model = algorithm(config).load(
             checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom
         )
         if off_policy:
