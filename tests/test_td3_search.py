@@ -74,6 +74,10 @@ def test_td3_without_the_terms_is_sb3s_and_the_terms_are_td3s_only():
 
     assert algorithm(get_config("td3")) is TD3 and algorithm(get_config("td3-latency")) is TD3
     assert algorithm(get_config("td3").replace(saturation_penalty=1.0)) is SearchTD3
+    swing = get_config("td3-swing")  # td3-latency with both terms
+    assert algorithm(swing) is SearchTD3 and swing.replace(
+        name="td3-latency", saturation_penalty=0.0, action_search=0
+    ) == get_config("td3-latency")
     with pytest.raises(ValueError, match="for td3"):
         get_config("sac").replace(saturation_penalty=1.0)
     with pytest.raises(ValueError, match="at least 2"):
@@ -81,9 +85,9 @@ def test_td3_without_the_terms_is_sb3s_and_the_terms_are_td3s_only():
 
 
 def test_mjcyl_train_runs_resumes_and_saves_a_plain_td3_policy(tmp_path):
-    config = get_config("td3").replace(
+    config = get_config("td3-swing").replace(
         n_envs=4, learning_starts=200, eval_freq=600, checkpoint_freq=600, buffer_size=5000, patience=-1,
-        batch_size=64, saturation_penalty=1.0, action_search=5,
+        batch_size=64,
     )  # fmt: skip
     first = train("h2v", config=config, timesteps=600, out=tmp_path, progress=False)
     summary = train("h2v", config=config, timesteps=1200, out=tmp_path, resume=True, progress=False)

@@ -242,6 +242,13 @@ TD3_LATENCY = TD3.replace(
     # learning_rate stays td3's 1e-3; measured: with 3e-4, 2 of 5 v2v seeds met every goal, with 1e-3 5 of 5
 )
 
+TD3_SWING = TD3_LATENCY.replace(
+    name="td3-swing",
+    # measured (h2v, h2h): td3 and td3-latency never left the push-and-rock optimum (actor saturated, pre-
+    saturation_penalty=1.0,  # activations 40-90); with this they left it within 200-260 k steps (seed 0)
+    action_search=5,  # measured: with it h2v's best ISE 1.185 x DP-21 (1.31 x without), h2h's 1.047 x (1.071 x)
+)
+
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
@@ -255,7 +262,7 @@ PPO = FAST.replace(
     log_std_init=-1.0,  # chosen: σ 0.37 τ_max to start
 )
 
-CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, PPO)}
+CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, TD3_SWING, PPO)}
 
 
 def get_config(name: str) -> TrainConfig:
