@@ -69,6 +69,23 @@ def test_search_finds_the_grids_best_torque_and_where_it_beats_the_actor():
     np.testing.assert_array_equal(better.numpy().ravel(), [1.0, 1.0, 1.0])
 
 
+def test_with_both_terms_off_its_training_step_is_sb3s_td3():
+    """SearchTD3.train restates SB3's TD3.train around actor_loss: with both terms at 0 it must train
+    the same networks as SB3's own, from the same seed."""
+    from stable_baselines3 import TD3
+
+    def weights(cls):
+        env = EllipticCylinderEnv(task="h2v", action_type="continuous")
+        model = cls("MlpPolicy", env, policy_kwargs={"net_arch": [16]}, learning_starts=100, batch_size=32, seed=3)
+        model.learn(400)
+        return [p.detach().clone() for p in model.policy.parameters()]
+
+    ours, sb3 = weights(SearchTD3), weights(TD3)
+    assert len(ours) == len(sb3)
+    for a, b in zip(ours, sb3, strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
 def test_td3_without_the_terms_is_sb3s_and_the_terms_are_td3s_only():
     from stable_baselines3 import TD3
 

@@ -245,7 +245,7 @@ TD3_LATENCY = TD3.replace(
 TD3_SWING = TD3_LATENCY.replace(
     name="td3-swing",
     # measured (h2v, h2h): td3 and td3-latency never left the push-and-rock optimum (actor saturated, pre-
-    saturation_penalty=1.0,  # activations 40-90); with this they left it within 200-260 k steps (seed 0)
+    saturation_penalty=1.0,  # activations 40-90); with this they left it in 145-255 k steps (seed 0)
     action_search=5,  # measured: with it h2v's best ISE 1.185 x DP-21 (1.31 x without), h2h's 1.047 x (1.071 x)
 )
 
