@@ -154,13 +154,14 @@ class AnalyticVectorEnv(VectorEnv):
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.last_command = np.zeros(num_envs)  # the last action's torque in τ_max (previous_action)
         self._readings = np.zeros((latency + 1, num_envs, 2))  # the sensor's, oldest first
+        self._all = np.arange(num_envs)  # every env's index, for the calls that act on them all
 
     # -- the VectorEnv API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if options:
             raise ValueError(f"AnalyticVectorEnv.reset takes no options, got {sorted(options)}")
-        self._start(np.arange(self.num_envs))
+        self._start(self._all)
         return self._observation(), {"theta": self.theta.copy(), "omega": self.omega.copy()}
 
     def step(self, actions):
@@ -173,7 +174,7 @@ class AnalyticVectorEnv(VectorEnv):
         self.steps += 1
         reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
         reward = self.reward_scale * np.maximum(reward, self.reward_floor)
-        self._sense(np.arange(self.num_envs), fill=False)
+        self._sense(self._all, fill=False)
         obs = self._observation()
         truncated = self.steps >= self.episode_steps
         info: dict[str, Any] = {"theta": self.theta.copy(), "omega": self.omega.copy(), "tau": tau, **terms}
@@ -235,7 +236,7 @@ class AnalyticVectorEnv(VectorEnv):
             self._readings[-1] = reading
 
     def _observation(self) -> np.ndarray:
-        seen = self._readings[self.latency - self.lag, np.arange(self.num_envs)]  # each env's lag steps ago
+        seen = self._readings[self.latency - self.lag, self._all]  # each env's lag steps ago
         columns = [seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)]
         if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
             columns.append(self.last_command)

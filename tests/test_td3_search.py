@@ -62,10 +62,11 @@ def test_the_action_search_crosses_the_valley_to_the_better_end():
 def test_search_finds_the_grids_best_torque_and_where_it_beats_the_actor():
     model = actor_at(0.0, action_search=9)
     model.critic.q1_forward = lambda obs, action: -((action - obs[:, :1]) ** 2)  # best torque: θ, clipped
-    best, better = model.search(OBS, torch.tensor([[0.0], [0.25], [1.0]]))
+    q_actor = lambda actions: model.critic.q1_forward(OBS, torch.tensor(actions))  # noqa: E731
+    best, better = model.search(OBS, q_actor([[0.0], [0.25], [1.0]]))
     np.testing.assert_allclose(best.numpy().ravel(), [0.0, 0.25, 1.0])  # 0.3 → nearest of 9 (step 0.25)
     np.testing.assert_array_equal(better.numpy().ravel(), [0.0, 0.0, 0.0])  # each actor already there
-    best, better = model.search(OBS, torch.tensor([[0.5], [-1.0], [0.0]]))
+    best, better = model.search(OBS, q_actor([[0.5], [-1.0], [0.0]]))
     np.testing.assert_array_equal(better.numpy().ravel(), [1.0, 1.0, 1.0])
 
 

@@ -48,25 +48,24 @@ class SearchTD3(TD3):
         actor = self.actor
         u = actor.mu[:-1](actor.extract_features(observations, actor.features_extractor))
         action = torch.tanh(u)
-        loss = -self.critic.q1_forward(observations, action).mean()
+        q = self.critic.q1_forward(observations, action)
+        loss = -q.mean()
         if self.saturation_penalty:
             loss = loss + self.saturation_penalty * (0.5 * F.relu(u.abs() - SATURATION) ** 2).mean()
         if self.action_search:
-            with torch.no_grad():
-                best, better = self.search(observations, action)
+            best, better = self.search(observations, q.detach())
             loss = loss + self.search_weight * (better * (action - best) ** 2).mean()
         return loss
 
     @torch.no_grad()
-    def search(self, observations: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def search(self, observations: torch.Tensor, q_actor: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Per state: the best of the `action_search` evenly spaced torques by Q1, and 1.0 where it is
-        rated above `action` (else 0.0); both of shape (batch, 1)."""
+        rated above `q_actor`, Q1 of the actor's action (else 0.0); both of shape (batch, 1)."""
         n, k = observations.shape[0], self.action_search
         candidates = torch.linspace(-1.0, 1.0, k, device=observations.device)
         q = self.critic.q1_forward(observations.repeat_interleave(k, dim=0), candidates.repeat(n)[:, None]).view(n, k)
         best_q, index = q.max(dim=1, keepdim=True)
-        better = (best_q > self.critic.q1_forward(observations, action)).float()
-        return candidates[index], better
+        return candidates[index], (best_q > q_actor).float()
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         # SB3's TD3.train (stable-baselines3 2.x) with the actor's loss from actor_loss()
