@@ -590,13 +590,14 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
     tr.add_argument(
         "--config",
-        choices=["fast", "paper", "robust", "sac", "td3", "td3-latency", "td3-swing", "ppo"],
+        choices=["fast", "paper", "robust", "sac", "td3", "td3-latency", "td3-swing", "td3-es", "ppo"],
         help="fast (the default DQN): ours; paper: the paper's DQN; robust: fast under the lab set's randomized "
         "cylinders, sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input; "
         "sac, td3, ppo: each algorithm's fast config (the default for its --algo); td3-latency: td3 with the "
         "graded reward, an action penalty and episodes 0 or 1 step late (v2v's unstable hold, one step late); "
         "td3-swing: td3-latency whose actor is kept out of tanh's saturation and pulled to the critic's best of "
-        "five torques (out of h2v's and h2h's push-and-rock optimum)",
+        "five torques (out of h2v's and h2h's push-and-rock optimum); td3-es: td3-swing, then evolution "
+        "strategies on its actor once it swings up (h2v's and h2h's smooth policies)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")

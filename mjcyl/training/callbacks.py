@@ -224,11 +224,20 @@ class Evaluation(BaseCallback):
         path: Path,
         hold_band: float = 0.0,
         hold_latency: int = 0,
+        handover: tuple[float, int] | None = None,
     ) -> None:
         super().__init__()
         self.env_kwargs, self.eval_freq, self.best_path, self.path = env_kwargs, eval_freq, best_path, path
         self.rule, self.log, self.hold_band, self.hold_latency = rule, log, hold_band, hold_latency
+        self.handover = handover  # (settle_by s, after env steps): see handing_over
+        self.swung_up: int | None = None  # env steps at the first evaluation that settled by settle_by
         self.last = 0
+
+    @property
+    def handing_over(self) -> bool:
+        """With `handover` (settle_by, after): `after` env steps have passed since the first evaluation
+        that settled by settle_by, so training stops here for its next phase (mjcyl.training.es)."""
+        return self.swung_up is not None and self.num_timesteps >= self.swung_up + self.handover[1]
 
     @property
     def best(self) -> dict | None:
@@ -255,9 +264,16 @@ class Evaluation(BaseCallback):
         return metrics
 
     def _on_step(self) -> bool:
+        if self.handing_over:
+            return False
         if self.num_timesteps - self.last < self.eval_freq:
             return True
         self.last = self.num_timesteps
+        self.record()
+        return self.rule.stopped is None and not self.handing_over
+
+    def record(self) -> dict:
+        """Evaluate the model now (at `num_timesteps`), log it, and let the rule take it."""
         m = self.evaluate()
         self.log.pending_eval = m
         for name in ("ise", "itse", "error_band", "torque_variation"):
@@ -280,14 +296,17 @@ class Evaluation(BaseCallback):
                 csv.writer(f).writerow(EVAL_LOG_COLUMNS)
             values = [where["timesteps"], where["wall_s"], *(m[name] for name in EVAL_COLUMNS), new_best]
             csv.writer(f).writerow([_cell(v) for v in values])
-        return self.rule.stopped is None
+        settled = m["settling_time"]
+        if self.handover and self.swung_up is None and settled is not None and settled <= self.handover[0]:
+            self.swung_up = self.num_timesteps
+        return m
 
     def state(self) -> dict:
-        return {**self.rule.state(), "last": self.last}
+        return {**self.rule.state(), "last": self.last, "swung_up": self.swung_up}
 
     def restore(self, state: dict, timesteps: int) -> None:
         self.rule.restore(state)
-        self.last = state["last"]
+        self.last, self.swung_up = state["last"], state.get("swung_up")
         truncate_csv(self.path, timesteps)
 
 
@@ -352,12 +371,16 @@ class Checkpoint(BaseCallback):
             self.save()
         return True
 
-    def save(self) -> None:
+    def save(self, replay: bool = True) -> None:
+        """Without `replay`, no replay buffer (ES's phase: the learner is done with it)."""
         folder = self.directory / f"ckpt-{self.num_timesteps:012d}"
         folder.mkdir(parents=True, exist_ok=True)
         self.model.save(folder / "model.zip")
-        if hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
+        if replay and hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
             self.model.save_replay_buffer(folder / "replay.pkl")
+        for name, part in self.parts.items():  # plain arrays (np.load reads them without pickle)
+            if hasattr(part, "arrays"):
+                np.savez(folder / f"{name}.npz", **part.arrays())
         state = {name: part.state() for name, part in self.parts.items()}
         state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last)
         state["signature"] = sign(_pickled(folder))  # --resume unpickles these only if it checks

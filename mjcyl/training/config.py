@@ -77,6 +77,15 @@ class TrainConfig:
     saturation_penalty: float = 0.0  # output; with action_search K > 0, += search_weight · mean (a − a_best)²
     action_search: int = 0  # where the best of K evenly spaced torques has a higher Q1 than the actor's a
     search_weight: float = 1.0
+    # TD3's second phase (mjcyl.training.es): evolution strategies on the actor, starting from best.zip
+    es_directions: int = 0  # antithetic pairs of perturbations per generation; 0: no ES phase
+    es_after: int = 0  # env steps TD3 trains on after its first evaluation that settles by the paper's time
+    es_sigma: float = 0.003  # the perturbations' σ, in the weights' own units
+    es_learning_rate: float = 3e-3  # Adam's step on the search gradient
+    es_steps: int = 300  # control steps of each ES episode (from the task's start at rest)
+    es_hold_weight: float = 1.0  # the objective's hold hinge, per rad beyond HOLD after the paper's settling time
+    es_generations: int = 0  # at most this many generations
+    es_eval_every: int = 5  # generations between the evaluations (best.zip and the stopping rule's)
     target_policy_noise: float = 0.2  # TD3: σ of the smoothing noise on the target action
     target_noise_clip: float = 0.5  # TD3: that noise's clip
     rollout_steps: int = 2048  # PPO: steps per env between updates (SB3's n_steps)
@@ -93,6 +102,12 @@ class TrainConfig:
             raise ValueError("saturation_penalty and action_search are for td3 (its actor's loss)")
         if self.action_search == 1 or self.action_search < 0:
             raise ValueError(f"action_search: 0 (off) or at least 2 torques, got {self.action_search}")
+        if self.es_directions and (self.algo != "td3" or self.ranges or any(self.sensor_noise) or self.eval_cylinders):
+            raise ValueError(
+                "es_directions: ES polishes a TD3 actor on the nominal plant and sensor (no ranges, noise)"
+            )
+        if self.es_directions < 0 or (self.es_directions and (self.es_generations < 1 or self.es_eval_every < 1)):
+            raise ValueError("es_directions: 0 (off) or >= 1, with es_generations and es_eval_every >= 1")
         if self.action_penalty and self.algo == "dqn":
             raise ValueError("action_penalty is for the continuous algorithms (sac, td3, ppo)")
 
@@ -249,6 +264,19 @@ TD3_SWING = TD3_LATENCY.replace(
     action_search=5,  # measured: with it h2v's best ISE 1.185 x DP-21 (1.31 x without), h2h's 1.047 x (1.071 x)
 )
 
+TD3_ES = TD3_SWING.replace(
+    name="td3-es",
+    # measured (h2v, h2h): td3-swing's swing-up, then ES on its actor (mjcyl.training.es); see docs/training.md
+    es_directions=32,  # chosen: Salimans et al.'s smallest populations; one generation ~1.5 s on one core
+    es_after=0,  # chosen: ES from the first policy that settles by the paper's time
+    es_sigma=0.003,  # chosen: a twentieth of the layers' initial weights (1/sqrt(256))
+    es_learning_rate=3e-3,  # measured: h2v from 0.99 to 0.88 (lag 0) in 70 generations; 1e-3 took 200
+    es_steps=300,  # chosen: 3 s, twice the paper's slowest settling time (h2h, 1.46 s)
+    es_hold_weight=1.0,  # measured: with 1 and 5 alike, band 0.1-0.2 mrad (h2v); 0 (the ISE alone) 5.9 mrad
+    es_generations=300,  # chosen: with the stopping rule's patience, within the 10 minutes
+    es_eval_every=5,  # chosen: an evaluation (0.3 s with the one a step late) every ~8 s of ES
+)
+
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
@@ -262,7 +290,9 @@ PPO = FAST.replace(
     log_std_init=-1.0,  # chosen: σ 0.37 τ_max to start
 )
 
-CONFIGS: dict[str, TrainConfig] = {c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, TD3_SWING, PPO)}
+CONFIGS: dict[str, TrainConfig] = {
+    c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, TD3_SWING, TD3_ES, PPO)
+}
 
 
 def get_config(name: str) -> TrainConfig:

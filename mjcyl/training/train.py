@@ -27,6 +27,7 @@ from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default
 from mjcyl.tasks import get_task
+from mjcyl.training import es
 from mjcyl.training.callbacks import (
     Checkpoint,
     EpisodeEpsilon,
@@ -282,7 +283,7 @@ def train(
         differ = sorted(k for k in asked if json.dumps(saved.get(k)) != json.dumps(asked[k]))
         if differ:
             raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
-        if timesteps <= checkpoint["timesteps"]:
+        if timesteps <= checkpoint["timesteps"] and "es" not in checkpoint:  # ES's phase runs by generations
             raise ValueError(f"--resume: the run already has {checkpoint['timesteps']} steps; ask for more --timesteps")
     out.mkdir(parents=True, exist_ok=True)
 
@@ -309,7 +310,7 @@ def train(
         model = algorithm(config).load(
             checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom
         )
-        if off_policy:
+        if off_policy and (checkpoint["folder"] / "replay.pkl").is_file():  # none in ES's phase
             model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
         if config.algo == "dqn":
             model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
@@ -353,6 +354,7 @@ def train(
                 out / "eval.csv",
                 config.hold_band,
                 config.hold_latency,
+                (es.settle_by(task, plant), config.es_after) if config.es_directions else None,
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
     if checkpoint is not None:
@@ -362,15 +364,23 @@ def train(
         keeper.last = checkpoint["checkpoint_last"]
 
     start = time.perf_counter()
+    in_es = checkpoint is not None and "es" in checkpoint
     try:
-        model.learn(
-            total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
-            callback=CallbackList([*callbacks.values(), keeper]),
-            reset_num_timesteps=checkpoint is None,
-            tb_log_name=config.algo,
-        )
+        if not in_es:
+            model.learn(
+                total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
+                callback=CallbackList([*callbacks.values(), keeper]),
+                reset_num_timesteps=checkpoint is None,
+                tb_log_name=config.algo,
+            )
     finally:
         log.close()  # the bar's line ends before anything else is printed, also when learn() raised
+    evaluation = callbacks.get("evaluation")
+    if config.es_directions and (in_es or evaluation.swung_up is not None):
+        how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
+        log.say(f"evolution strategies on the actor {how}")
+        resumed = (checkpoint, checkpoint["folder"]) if in_es else None
+        es.polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()
@@ -395,7 +405,8 @@ def train(
         "out": str(out),
     }
     stopped = callbacks["evaluation"].rule.stopped if "evaluation" in callbacks else None
-    summary["stopped"] = stopped or f"the budget of {timesteps:,} env steps was used"
+    budget = f"ES's {config.es_generations} generations were run" if "es" in keeper.parts else None
+    summary["stopped"] = stopped or budget or f"the budget of {timesteps:,} env steps was used"
     if "evaluation" in callbacks:
         summary["best"] = callbacks["evaluation"].best
         summary["criterion"] = callbacks["evaluation"].criterion

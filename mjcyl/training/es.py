@@ -1,0 +1,255 @@
+"""Evolution strategies on a trained actor: the second phase of `mjcyl train` for TD3 configs with
+`es_directions` > 0, which polishes the swing-up on whole episodes.
+
+Why (docs/training.md, "h2v and h2h: evolution strategies after TD3"): TD3's critic rates a change
+of action one step at a time, the actor's own policy after it. On h2v the actor's back-swing is too
+long (−0.33 rad, the DP's −0.19), and at the DP's switching state one step of +τ_max followed by the
+actor's back-swing is worse than none, so the critic rates the earlier switch lower and the switch
+only creeps by one-step gains below the critic's noise (best ISE 1.16-1.22 × the 21-level DP's
+however TD3 was tuned). Evolution strategies (Salimans et al. 2017, "Evolution strategies as a
+scalable alternative to reinforcement learning") perturb all of the actor's weights at once and
+score each perturbed policy by whole episodes: an earlier switch with the full push after it is
+seen as one change.
+
+Each generation draws N directions ε_i ~ N(0, I) over the weights w of the actor's layers, plays
+w ± σ ε_i (antithetic pairs) and w itself, each on every sensor lag the config trains with, from the
+task's start at rest for `steps` control steps (the analytic backend: one numpy call steps them
+all), and scores each by the objective below, averaged over the lags. Centred ranks of the scores
+(robust to their scale) give the search gradient g = Σ_i (r_i⁺ − r_i⁻) ε_i / (2 N σ), and Adam steps
+w against it. The objective, lower better, is the goals' own measure (issue 17) with the settle and
+hold as hinges from t_s, 50 ms before the paper's settling time, on:
+
+    Σ e² Δt  +  Σ_{t ≥ t_s} Δt [hold_weight · relu(|e| − HOLD) + SETTLE_WEIGHT · relu(|e| − SETTLE_BAND)]
+
+The ISE alone trades the hold for the swing-up (h2v: 1.005 × the DP's ISE, but settling 0.81 s and
+a band of 5.9 mrad); the reward's return instead still cost 8 % of ISE after 200 generations.
+Nothing of ES is stored in the policy: it stays a TD3 actor, saved and played as any.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3.common.logger import configure
+
+from analytic import Plant
+from mjcyl.metrics import SETTLE_BAND
+from mjcyl.paper import reported
+from mjcyl.tasks import get_task
+from mjcyl.timing import CONTROL_DT
+from mjcyl.vec_env import AnalyticVectorEnv
+
+HOLD = 0.001  # rad: the hold's hinge: half the goal's 2 mrad band, so the band has room for the latencies
+SETTLE_WEIGHT = 100.0  # per rad: outside the settle band after t_s costs 100 × more than inside it
+SETTLE_MARGIN = 0.05  # s: the hinges start this much before the paper's settling time, so it is met with room
+ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8  # Adam's defaults (Kingma & Ba), as in Salimans et al.
+
+
+def objective(theta: np.ndarray, theta_ref: float, settle_by: float, hold_weight: float) -> np.ndarray:
+    """The objective of episodes sampled at the control rate: theta (steps + 1, ...) from the start,
+    the angle after each step; one score per trailing index (lower better)."""
+    e = np.abs(theta - theta_ref)
+    t = CONTROL_DT * np.arange(theta.shape[0]).reshape(-1, *([1] * (theta.ndim - 1)))
+    late = t >= settle_by - 1e-9
+    hinge = hold_weight * np.maximum(e - HOLD, 0.0) + SETTLE_WEIGHT * np.maximum(e - SETTLE_BAND, 0.0)
+    return CONTROL_DT * np.sum(e * e + late * hinge, axis=0)
+
+
+def centred_ranks(scores: np.ndarray) -> np.ndarray:
+    """Ranks of `scores` mapped onto [−0.5, 0.5] (the lowest −0.5), ties by order."""
+    ranks = np.empty(scores.size)
+    ranks[np.argsort(scores, kind="stable")] = np.arange(scores.size)
+    return ranks / max(scores.size - 1, 1) - 0.5
+
+
+class SearchGradient:
+    """Antithetic ES with centred ranks and Adam, on a flat parameter vector, minimizing: `ask()` the
+    2N points to score (w + σ ε_i, then w − σ ε_i), `tell(scores)` to step. Its state (w, Adam's
+    moments, the step count and the noise generator's) is plain arrays and numbers, for checkpoints."""
+
+    def __init__(self, w: np.ndarray, directions: int, sigma: float, learning_rate: float, seed: int) -> None:
+        if directions < 1 or not (sigma > 0 and learning_rate > 0):
+            raise ValueError(
+                f"ES needs directions >= 1, sigma > 0, learning_rate > 0; got {directions, sigma, learning_rate}"
+            )
+        self.w = np.array(w, dtype=np.float64)
+        self.directions, self.sigma, self.learning_rate = directions, sigma, learning_rate
+        self.m, self.v = np.zeros_like(self.w), np.zeros_like(self.w)
+        self.steps = 0
+        self.rng = np.random.default_rng(seed)
+        self._eps: np.ndarray | None = None
+
+    def ask(self) -> np.ndarray:
+        self._eps = self.rng.standard_normal((self.directions, self.w.size))
+        return np.concatenate([self.w + self.sigma * self._eps, self.w - self.sigma * self._eps])
+
+    def tell(self, scores: np.ndarray) -> None:
+        if self._eps is None or scores.shape != (2 * self.directions,):
+            raise ValueError(f"tell() wants the {2 * self.directions} scores of the last ask()")
+        r = centred_ranks(scores)
+        grad = (r[: self.directions] - r[self.directions :]) @ self._eps / (2 * self.directions * self.sigma)
+        (b1, b2), self.steps = ADAM_BETAS, self.steps + 1
+        self.m = b1 * self.m + (1 - b1) * grad
+        self.v = b2 * self.v + (1 - b2) * grad * grad
+        step = (self.m / (1 - b1**self.steps)) / (np.sqrt(self.v / (1 - b2**self.steps)) + ADAM_EPS)
+        self.w = self.w - self.learning_rate * step
+        self._eps = None
+
+    def state(self) -> dict:
+        return {"steps": self.steps, "rng": self.rng.bit_generator.state}
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"w": self.w, "m": self.m, "v": self.v}
+
+    def restore(self, state: dict, arrays: dict[str, np.ndarray]) -> None:
+        self.steps = int(state["steps"])
+        self.rng.bit_generator.state = state["rng"]
+        self.w, self.m, self.v = (np.array(arrays[k], dtype=np.float64) for k in ("w", "m", "v"))
+
+
+class ActorEpisodes:
+    """Many versions of one TD3 actor (its weights as flat vectors) played at once on the analytic
+    backend from the task's start at rest, each on every lag in `lags`: the actor's own input
+    features, then its layers as batched matrix products."""
+
+    def __init__(
+        self, model, task: str, plant: Plant, lags: tuple[int, ...], steps: int, previous_action: bool = False
+    ) -> None:
+        actor = model.policy.actor
+        modules = list(actor.mu)
+        if not (modules and isinstance(modules[-1], torch.nn.Tanh)):
+            raise ValueError("ES plays TD3 actors: layers ending in tanh")
+        self.layers = [m for m in modules[:-1] if isinstance(m, torch.nn.Linear)]
+        self.activations = [m for m in modules[:-1] if not isinstance(m, torch.nn.Linear)]
+        if len(self.activations) != len(self.layers) - 1:
+            raise ValueError("ES plays actors of alternating linear layers and activations")
+        self.features = actor.features_extractor
+        self.task, self.plant, self.lags, self.steps = task, plant, tuple(lags), steps
+        self.previous_action = previous_action
+        self.spec = get_task(task)
+        self.settle_by = settle_by(task, plant)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The actor's weights as one flat vector (each layer's matrix, then its bias)."""
+        parts = [p.detach().numpy().ravel() for layer in self.layers for p in (layer.weight, layer.bias)]
+        return np.concatenate(parts).astype(np.float64)
+
+    def load(self, w: np.ndarray) -> None:
+        """Put flat weights `w` into the actor."""
+        with torch.no_grad():
+            flat = torch.as_tensor(w[None], dtype=torch.float32)
+            for layer, (W, b) in zip(self.layers, self._unflatten(flat), strict=True):
+                layer.weight.copy_(W[0])
+                layer.bias.copy_(b[0])
+
+    def _unflatten(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        out, i = [], 0
+        for layer in self.layers:
+            nw, nb = layer.weight.numel(), layer.bias.numel()
+            out.append((flat[:, i : i + nw].reshape(-1, *layer.weight.shape), flat[:, i + nw : i + nw + nb]))
+            i += nw + nb
+        return out
+
+    def play(self, w: np.ndarray) -> np.ndarray:
+        """The angles of the episodes of the P weight vectors w (P, D): (steps + 1, P, len(lags))."""
+        w = np.atleast_2d(w)
+        p, n = w.shape[0], len(self.lags)
+        layers = self._unflatten(torch.as_tensor(w, dtype=torch.float32))
+        env = AnalyticVectorEnv(
+            p * n,
+            self.task,
+            self.plant,
+            action_type="continuous",
+            episode_steps=self.steps + 1,
+            latency=max(self.lags),
+            previous_action=self.previous_action,
+        )
+        obs, info = env.reset(seed=0)
+        env.lag[:] = np.tile(self.lags, p)
+        obs = env._observation()  # with each env's lag from its first reading on (all readings are the start's)
+        theta = [info["theta"]]
+        tau_max = self.plant.tau_max
+        with torch.no_grad():
+            for _ in range(self.steps):
+                x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
+                for j, (W, b) in enumerate(layers):
+                    x = torch.baddbmm(b.unsqueeze(1), x, W.transpose(1, 2))
+                    x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
+                action = x.reshape(p * n).numpy().astype(np.float64)
+                obs, _, _, _, info = env.step((action * tau_max).reshape(-1, 1))
+                theta.append(info["theta"])
+        return np.array(theta).reshape(self.steps + 1, p, n)
+
+    def scores(self, w: np.ndarray, hold_weight: float) -> np.ndarray:
+        """The objective of each weight vector, averaged over the lags: (P,)."""
+        start = self.settle_by - SETTLE_MARGIN
+        return objective(self.play(w), self.spec.theta_ref, start, hold_weight).mean(axis=1)
+
+
+def settle_by(task: str, plant: Plant) -> float:
+    """s: the paper's RL settling time for this task and cylinder, where ES's hinges start."""
+    c = plant.cylinder
+    paper = reported("RL", task, c.mass, c.a, c.b)
+    if paper is None or paper.settling_time is None:
+        raise ValueError(f"ES's objective starts at the paper's settling time, which it gives for no such {task} plant")
+    return paper.settling_time
+
+
+def lags(config) -> tuple[int, ...]:
+    """The sensor lags ES plays each policy on: those the config trains with."""
+    return tuple(range(config.latency + 1)) if config.latency_mix else (config.latency,)
+
+
+def polish(
+    model, config, task: str, plant: Plant, seed: int, evaluation, keeper, log, best_path, progress: bool, resumed=None
+) -> None:
+    """ES's phase of a run (module doc): from the actor in `best_path` (or, `resumed`, the checkpoint's
+    (state, folder)), `config.es_generations` generations at most, with an evaluation every
+    `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the stopping rule, which starts its
+    patience afresh) and a checkpoint (no replay buffer) after each. `model.num_timesteps` counts
+    ES's env steps too. The model's actor ends as ES's mean."""
+    episodes = ActorEpisodes(model, task, plant, lags(config), config.es_steps, config.previous_action)
+    if resumed is None:
+        model.set_parameters(str(best_path), exact_match=True, device="cpu")
+        es = SearchGradient(episodes.weights, config.es_directions, config.es_sigma, config.es_learning_rate, seed)
+        evaluation.rule.stopped, evaluation.rule.stale = None, 0
+    else:  # a resumed run goes straight here: the callbacks and the logger learn() would have set up
+        state, folder = resumed
+        tb = getattr(model, "tensorboard_log", None)
+        model.set_logger(configure(str(Path(tb) / "es") if tb else None, ["tensorboard"] if tb else []))
+        for callback in (evaluation, keeper):
+            callback.init_callback(model)
+        es = SearchGradient(episodes.weights, config.es_directions, config.es_sigma, config.es_learning_rate, seed)
+        with np.load(folder / "es.npz", allow_pickle=False) as arrays:
+            es.restore(state["es"], dict(arrays))
+    keeper.parts["es"] = es
+    per_generation = (2 * config.es_directions + 1) * len(episodes.lags) * config.es_steps
+    start, before = time.perf_counter(), log.elapsed
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=config.es_generations, initial=es.steps, unit="gen", desc="ES", disable=not progress)
+    try:
+        while es.steps < config.es_generations:
+            scores = episodes.scores(np.concatenate([es.ask(), es.w[None]]), config.es_hold_weight)
+            es.tell(scores[:-1])
+            model.num_timesteps += per_generation
+            bar.update(1)
+            bar.set_postfix(objective=f"{scores[-1]:.4f}", refresh=False)
+            if es.steps % config.es_eval_every and es.steps < config.es_generations:
+                continue
+            episodes.load(es.w)
+            log.elapsed = before + time.perf_counter() - start
+            evaluation.num_timesteps = keeper.num_timesteps = model.num_timesteps
+            evaluation.record()
+            model.logger.dump(model.num_timesteps)  # the evaluation's eval/* values, to TensorBoard
+            keeper.save(replay=False)
+            if evaluation.rule.stopped is not None:
+                break
+    finally:
+        bar.close()
+        log.elapsed = before + time.perf_counter() - start
+    episodes.load(es.w)

@@ -1,0 +1,144 @@
+"""Evolution strategies on a TD3 actor (mjcyl.training.es): the search gradient on a function whose
+minimum is known, the batched episodes against the env's own rollout, the objective by hand, and
+the phase inside mjcyl train, killed and resumed."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from mjcyl.control.trained import make_policy_controller
+from mjcyl.env import EllipticCylinderEnv, make_plant
+from mjcyl.rollout import rollout
+from mjcyl.timing import CONTROL_DT
+from mjcyl.training import es as es_module
+from mjcyl.training import get_config, train
+from mjcyl.training.callbacks import Checkpoint, Evaluation
+from mjcyl.training.es import HOLD, SETTLE_WEIGHT, ActorEpisodes, SearchGradient, centred_ranks, objective
+from mjcyl.training.train import make_model, make_vec_env
+from mjcyl.wrappers import Latency
+
+TINY = get_config("td3-es").replace(
+    n_envs=4, learning_starts=200, eval_freq=600, checkpoint_freq=600, buffer_size=5000, patience=-1, batch_size=64,
+    es_directions=4, es_generations=6, es_eval_every=2, es_steps=60,
+)  # fmt: skip
+
+
+def test_the_search_gradient_finds_a_known_minimum():
+    target = np.linspace(-1.0, 1.0, 40)
+    es = SearchGradient(np.zeros(40), directions=16, sigma=0.05, learning_rate=0.02, seed=0)
+    for _ in range(300):
+        points = es.ask()
+        es.tell(np.sum((points - target) ** 2, axis=1))
+    assert np.linalg.norm(es.w - target) < 0.05 * np.linalg.norm(target)
+
+
+def test_only_the_order_of_the_scores_counts():
+    """Centred ranks: any increasing map of the scores takes the same step."""
+    steps = []
+    for transform in (lambda f: f, lambda f: 1e3 * f**3 + 7.0):
+        es = SearchGradient(np.ones(5), directions=3, sigma=0.1, learning_rate=0.01, seed=1)
+        points = es.ask()
+        es.tell(transform(np.sum(points**2, axis=1)))
+        steps.append(es.w.copy())
+    np.testing.assert_array_equal(steps[0], steps[1])
+    np.testing.assert_array_equal(centred_ranks(np.array([3.0, -1.0, 2.0])), [0.5, -0.5, 0.0])
+
+
+def test_the_objective_by_hand():
+    ref = 1.0
+    e = np.array([0.1, -0.03, 0.0015, 0.0005])
+    settle_by = 2 * CONTROL_DT  # the hinges act on samples 2 and 3
+    got = objective(ref + e, ref, settle_by, hold_weight=4.0)
+    hand = CONTROL_DT * (np.sum(e**2) + 4.0 * (0.0015 - HOLD))  # sample 3 is within HOLD, both within 20 mrad
+    assert got == pytest.approx(hand, rel=1e-12)
+    late = objective(ref + e, ref, 0.0, hold_weight=0.0)  # from sample 0: 0.1 and 0.03 are beyond 20 mrad
+    assert late == pytest.approx(CONTROL_DT * (np.sum(e**2) + SETTLE_WEIGHT * (0.08 + 0.01)), rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def model():
+    config, plant = get_config("td3-es"), make_plant(None)
+    model = make_model(config, make_vec_env(config, "h2v", "analytic", plant), "h2v", plant, 0, None)
+    with torch.no_grad():
+        model.actor.mu[-2].weight.mul_(30.0)  # a random actor that pushes hard enough to move
+    return model
+
+
+@pytest.mark.parametrize("lag", [0, 1])
+def test_the_batched_episodes_are_the_envs_own(model, lag):
+    """ActorEpisodes plays weight vectors together on the vector env; each must give the angles the
+    env's rollout gives for the actor with those weights (one step late through the Latency wrapper)."""
+    episodes = ActorEpisodes(model, "h2v", make_plant(None), (0, 1), steps=150)
+    w0 = episodes.weights
+    shifted = w0 + 0.02 * np.random.default_rng(0).standard_normal(w0.size)
+    angles = episodes.play(np.stack([w0, shifted]))
+    assert angles.shape == (151, 2, 2)
+    for i, w in enumerate((w0, shifted)):
+        episodes.load(w)
+        env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
+        controller = make_policy_controller(model, env.theta_ref, env.tau_max)
+        theta = rollout(Latency(env, lag) if lag else env, controller).theta[:151]
+        assert np.ptp(theta) > 0.05  # it moved
+        np.testing.assert_allclose(angles[:, i, lag], theta, atol=1e-5)
+    episodes.load(w0)
+
+
+def swinging_up(monkeypatch):
+    """Every evaluation reports settling by 0.5 s, so the hand-over to ES comes at the first."""
+    real = Evaluation.evaluate
+
+    def evaluate(self):
+        return {**real(self), "settling_time": 0.5}
+
+    monkeypatch.setattr(Evaluation, "evaluate", evaluate)
+
+
+def test_mjcyl_train_hands_over_to_es_and_a_killed_run_resumes_to_the_same_actor(tmp_path, monkeypatch):
+    swinging_up(monkeypatch)
+    straight = train("h2v", config=TINY, timesteps=600, out=tmp_path / "a", progress=False)
+    per_generation = (2 * 4 + 1) * 2 * 60  # (2N + 1) policies, lags 0 and 1, 60 steps
+    assert straight["timesteps"] == 600 + 6 * per_generation
+    assert straight["stopped"] == "ES's 6 generations were run"
+    evals = list(csv.DictReader((tmp_path / "a" / "eval.csv").open()))
+    assert [int(r["timesteps"]) for r in evals] == [600 + g * per_generation for g in (0, 2, 4, 6)]
+
+    real_save = Checkpoint.save
+
+    def save_then_die(self, replay=True):
+        real_save(self, replay)
+        if "es" in self.parts and self.parts["es"].steps == 4:
+            raise KeyboardInterrupt  # a kill right after the checkpoint at generation 4
+
+    monkeypatch.setattr(Checkpoint, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train("h2v", config=TINY, timesteps=600, out=tmp_path / "b", progress=False)
+    monkeypatch.setattr(Checkpoint, "save", real_save)
+    saved = json.loads((tmp_path / "b" / "checkpoint" / "checkpoint.json").read_text())
+    assert saved["es"]["steps"] == 4 and not any((tmp_path / "b" / "checkpoint").glob("*/replay.pkl"))
+    resumed = train("h2v", config=TINY, timesteps=600, out=tmp_path / "b", resume=True, progress=False)
+    assert resumed["timesteps"] == straight["timesteps"]
+    from stable_baselines3 import TD3
+
+    a, b = (
+        TD3.load(
+            tmp_path / run / "final.zip", device="cpu", custom_objects={"replay_buffer_class": None}
+        ).actor.state_dict()
+        for run in ("a", "b")
+    )
+    for name in a:
+        torch.testing.assert_close(a[name], b[name], rtol=0, atol=0)
+    resumed_rows = list(csv.DictReader((tmp_path / "b" / "eval.csv").open()))
+    assert [r["timesteps"] for r in resumed_rows] == [r["timesteps"] for r in evals]
+
+
+def test_es_is_for_td3_on_the_nominal_plant_and_needs_the_papers_settling_time():
+    with pytest.raises(ValueError, match="TD3 actor"):
+        get_config("sac").replace(es_directions=4, es_generations=1)
+    with pytest.raises(ValueError, match="es_generations"):
+        get_config("td3-swing").replace(es_directions=4)
+    with pytest.raises(ValueError, match="settling time"):
+        es_module.settle_by("h2v", make_plant(None, mass=0.05))
+    assert es_module.settle_by("h2v", make_plant(None)) > 0
