@@ -22,17 +22,31 @@ from mjcyl.wrappers import Latency
 
 TINY = get_config("td3-es").replace(
     n_envs=4, learning_starts=200, eval_freq=600, checkpoint_freq=600, buffer_size=5000, patience=-1, batch_size=64,
-    es_directions=4, es_generations=6, es_eval_every=2, es_steps=60,
+    es_directions=4, es_generations=6, es_eval_every=2, es_horizon=60 * 0.01 / 0.68,
 )  # fmt: skip
 
 
-def test_the_search_gradient_finds_a_known_minimum():
-    target = np.linspace(-1.0, 1.0, 40)
-    es = SearchGradient(np.zeros(40), directions=16, sigma=0.05, learning_rate=0.02, seed=0)
+def points(es: SearchGradient) -> np.ndarray:
+    eps = es.ask()
+    return np.concatenate([es.w + es.sigma * eps, es.w - es.sigma * eps])
+
+
+@pytest.mark.parametrize("segments", [None, [(5, 6), 5, (1, 5), 1]])
+def test_the_search_gradient_finds_a_known_minimum(segments):
+    target = np.linspace(-1.0, 1.0, 41)
+    es = SearchGradient(np.zeros(41), directions=16, sigma=0.05, learning_rate=0.02, seed=0, segments=segments)
     for _ in range(300):
-        points = es.ask()
-        es.tell(np.sum((points - target) ** 2, axis=1))
+        x = points(es)
+        es.tell(np.sum((x - target) ** 2, axis=1))
     assert np.linalg.norm(es.w - target) < 0.05 * np.linalg.norm(target)
+
+
+def test_rank_one_directions_have_the_covariance_of_gaussian_ones():
+    es = SearchGradient(np.zeros(12 + 4), directions=20_000, sigma=1.0, learning_rate=1.0, seed=0, segments=[(3, 4), 4])
+    eps = es.ask()
+    np.testing.assert_allclose(eps.T @ eps / eps.shape[0], np.eye(16), atol=0.06)
+    u, v = es.factors[0]
+    np.testing.assert_array_equal(eps[7, :12].reshape(3, 4), np.outer(u[7], v[7]))  # u vᵀ, row by row
 
 
 def test_only_the_order_of_the_scores_counts():
@@ -40,8 +54,7 @@ def test_only_the_order_of_the_scores_counts():
     steps = []
     for transform in (lambda f: f, lambda f: 1e3 * f**3 + 7.0):
         es = SearchGradient(np.ones(5), directions=3, sigma=0.1, learning_rate=0.01, seed=1)
-        points = es.ask()
-        es.tell(transform(np.sum(points**2, axis=1)))
+        es.tell(transform(np.sum(points(es) ** 2, axis=1)))
         steps.append(es.w.copy())
     np.testing.assert_array_equal(steps[0], steps[1])
     np.testing.assert_array_equal(centred_ranks(np.array([3.0, -1.0, 2.0])), [0.5, -0.5, 0.0])
@@ -86,6 +99,20 @@ def test_the_batched_episodes_are_the_envs_own(model, lag):
     episodes.load(w0)
 
 
+def test_the_shared_products_play_the_perturbed_policies(model):
+    """play_around (each layer's product with w shared, a rank-one term per policy) must give the
+    angles that playing the 2N + 1 weight vectors one by one gives."""
+    episodes = ActorEpisodes(model, "h2v", make_plant(None), (0, 1), steps=80)
+    es = SearchGradient(
+        episodes.weights, directions=3, sigma=0.01, learning_rate=1e-3, seed=2, segments=episodes.segments
+    )
+    eps = es.ask()
+    every = np.concatenate([es.w + es.sigma * eps, es.w - es.sigma * eps, es.w[None]])
+    shared, one_by_one = episodes.play_around(es.w, es.factors, es.sigma), episodes.play(every)
+    assert np.ptp(one_by_one[-1, :, 0]) > 1e-3  # the perturbations change the episodes
+    np.testing.assert_allclose(shared, one_by_one, atol=1e-5)
+
+
 def swinging_up(monkeypatch):
     """Every evaluation reports settling by 0.5 s, so the hand-over to ES comes at the first."""
     real = Evaluation.evaluate
@@ -99,7 +126,7 @@ def swinging_up(monkeypatch):
 def test_mjcyl_train_hands_over_to_es_and_a_killed_run_resumes_to_the_same_actor(tmp_path, monkeypatch):
     swinging_up(monkeypatch)
     straight = train("h2v", config=TINY, timesteps=600, out=tmp_path / "a", progress=False)
-    per_generation = (2 * 4 + 1) * 2 * 60  # (2N + 1) policies, lags 0 and 1, 60 steps
+    per_generation = (2 * 4 + 1) * 2 * 60  # (2N + 1) policies, lags 0 and 1, 60 steps (h2v: 0.68 s to settle)
     assert straight["timesteps"] == 600 + 6 * per_generation
     assert straight["stopped"] == "ES's 6 generations were run"
     evals = list(csv.DictReader((tmp_path / "a" / "eval.csv").open()))

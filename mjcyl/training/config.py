@@ -82,7 +82,7 @@ class TrainConfig:
     es_after: int = 0  # env steps TD3 trains on after its first evaluation that settles by the paper's time
     es_sigma: float = 0.003  # the perturbations' σ, in the weights' own units
     es_learning_rate: float = 3e-3  # Adam's step on the search gradient
-    es_steps: int = 300  # control steps of each ES episode (from the task's start at rest)
+    es_horizon: float = 2.0  # ES's episodes (from the task's start at rest) last this many paper's settling times
     es_hold_weight: float = 1.0  # the objective's hold hinge, per rad beyond HOLD after the paper's settling time
     es_generations: int = 0  # at most this many generations
     es_eval_every: int = 5  # generations between the evaluations (best.zip and the stopping rule's)
@@ -271,7 +271,7 @@ TD3_ES = TD3_SWING.replace(
     es_after=0,  # chosen: ES from the first policy that settles by the paper's time
     es_sigma=0.003,  # chosen: a twentieth of the layers' initial weights (1/sqrt(256))
     es_learning_rate=3e-3,  # measured: h2v from 0.99 to 0.88 (lag 0) in 70 generations; 1e-3 took 200
-    es_steps=300,  # chosen: 3 s, twice the paper's slowest settling time (h2h, 1.46 s)
+    es_horizon=2.0,  # chosen: 1.36 s on h2v, 2.92 s on h2h: the swing-up and as long again of the hold
     es_hold_weight=1.0,  # measured: with 1 and 5 alike, band 0.1-0.2 mrad (h2v); 0 (the ISE alone) 5.9 mrad
     es_generations=300,  # chosen: with the stopping rule's patience, within the 10 minutes
     es_eval_every=5,  # chosen: an evaluation (0.3 s with the one a step late) every ~8 s of ES

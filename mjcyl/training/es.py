@@ -13,8 +13,8 @@ seen as one change.
 
 Each generation draws N directions ε_i ~ N(0, I) over the weights w of the actor's layers, plays
 w ± σ ε_i (antithetic pairs) and w itself, each on every sensor lag the config trains with, from the
-task's start at rest for `steps` control steps (the analytic backend: one numpy call steps them
-all), and scores each by the objective below, averaged over the lags. Centred ranks of the scores
+task's start at rest for `es_horizon` × the paper's settling time (the analytic backend: one numpy
+call steps them all), and scores each by the objective below, averaged over the lags. Centred ranks of the scores
 (robust to their scale) give the search gradient g = Σ_i (r_i⁺ − r_i⁻) ε_i / (2 N σ), and Adam steps
 w against it. The objective, lower better, is the goals' own measure (issue 17) with the settle and
 hold as hinges from t_s, 50 ms before the paper's settling time, on:
@@ -66,25 +66,52 @@ def centred_ranks(scores: np.ndarray) -> np.ndarray:
 
 
 class SearchGradient:
-    """Antithetic ES with centred ranks and Adam, on a flat parameter vector, minimizing: `ask()` the
-    2N points to score (w + σ ε_i, then w − σ ε_i), `tell(scores)` to step. Its state (w, Adam's
-    moments, the step count and the noise generator's) is plain arrays and numbers, for checkpoints."""
+    """Antithetic ES with centred ranks and Adam, on a flat parameter vector, minimizing: `ask()` N
+    directions ε_i, score the 2N points w + σ ε_i, then w − σ ε_i, and `tell(scores)` to step. With
+    `segments`, w is the concatenation of those parts (a matrix shape (rows, columns), or a vector
+    length), and each direction is a rank-one u vᵀ on each matrix (u, v standard normal) and Gaussian
+    on each vector: the covariance of Gaussian noise (the identity), kept as `factors` (per segment,
+    (U, V) or B, one row per direction) so that the policies of a generation can share each layer's
+    matrix product. Its state (w, Adam's moments, the step count and the noise generator's) is plain
+    arrays and numbers, for checkpoints."""
 
-    def __init__(self, w: np.ndarray, directions: int, sigma: float, learning_rate: float, seed: int) -> None:
+    def __init__(
+        self,
+        w: np.ndarray,
+        directions: int,
+        sigma: float,
+        learning_rate: float,
+        seed: int,
+        segments: list[tuple[int, int] | int] | None = None,
+    ) -> None:
         if directions < 1 or not (sigma > 0 and learning_rate > 0):
             raise ValueError(
                 f"ES needs directions >= 1, sigma > 0, learning_rate > 0; got {directions, sigma, learning_rate}"
             )
         self.w = np.array(w, dtype=np.float64)
+        sizes = [int(np.prod(part)) for part in segments or [self.w.size]]
+        if sum(sizes) != self.w.size:
+            raise ValueError(f"segments of {sum(sizes)} values for {self.w.size} parameters")
+        self.segments = segments or [self.w.size]
         self.directions, self.sigma, self.learning_rate = directions, sigma, learning_rate
         self.m, self.v = np.zeros_like(self.w), np.zeros_like(self.w)
         self.steps = 0
         self.rng = np.random.default_rng(seed)
+        self.factors: list = []
         self._eps: np.ndarray | None = None
 
     def ask(self) -> np.ndarray:
-        self._eps = self.rng.standard_normal((self.directions, self.w.size))
-        return np.concatenate([self.w + self.sigma * self._eps, self.w - self.sigma * self._eps])
+        n, self.factors, parts = self.directions, [], []
+        for part in self.segments:
+            if isinstance(part, tuple):
+                u, v = self.rng.standard_normal((n, part[0])), self.rng.standard_normal((n, part[1]))
+                self.factors.append((u, v))
+                parts.append((u[:, :, None] * v[:, None, :]).reshape(n, -1))
+            else:
+                self.factors.append(self.rng.standard_normal((n, part)))
+                parts.append(self.factors[-1])
+        self._eps = np.concatenate(parts, axis=1)
+        return self._eps
 
     def tell(self, scores: np.ndarray) -> None:
         if self._eps is None or scores.shape != (2 * self.directions,):
@@ -133,6 +160,11 @@ class ActorEpisodes:
         self.settle_by = settle_by(task, plant)
 
     @property
+    def segments(self) -> list[tuple[int, int] | int]:
+        """The parts of `weights`, in order: each layer's matrix shape, then its bias's length."""
+        return [part for layer in self.layers for part in (tuple(layer.weight.shape), layer.bias.numel())]
+
+    @property
     def weights(self) -> np.ndarray:
         """The actor's weights as one flat vector (each layer's matrix, then its bias)."""
         parts = [p.detach().numpy().ravel() for layer in self.layers for p in (layer.weight, layer.bias)]
@@ -157,8 +189,37 @@ class ActorEpisodes:
     def play(self, w: np.ndarray) -> np.ndarray:
         """The angles of the episodes of the P weight vectors w (P, D): (steps + 1, P, len(lags))."""
         w = np.atleast_2d(w)
-        p, n = w.shape[0], len(self.lags)
         layers = self._unflatten(torch.as_tensor(w, dtype=torch.float32))
+
+        def layer(j: int, x: torch.Tensor) -> torch.Tensor:
+            W, b = layers[j]
+            return torch.baddbmm(b.unsqueeze(1), x, W.transpose(1, 2))
+
+        return self._episodes(w.shape[0], layer)
+
+    def play_around(self, w: np.ndarray, factors: list, sigma: float) -> np.ndarray:
+        """The angles of w + σ ε_i, then w − σ ε_i, then w, for the directions of SearchGradient's
+        `factors` (with `segments` these), as `play` gives them for the 2N + 1 weight vectors: each
+        layer's product with w's matrix is shared, and each policy adds its rank-one term."""
+        n = factors[0][0].shape[0]
+        base = self._unflatten(torch.as_tensor(w[None], dtype=torch.float32))
+        sign = torch.tensor([sigma] * n + [-sigma] * n + [0.0], dtype=torch.float32)[:, None, None]
+
+        def pad(a: np.ndarray) -> torch.Tensor:  # the directions, and a zero one for w itself
+            return torch.as_tensor(np.concatenate([a, a, np.zeros((1, *a.shape[1:]))]), dtype=torch.float32)
+
+        noise = [(pad(factors[2 * j][0]), pad(factors[2 * j][1]), pad(factors[2 * j + 1])) for j in range(len(base))]
+
+        def layer(j: int, x: torch.Tensor) -> torch.Tensor:
+            (W, b), (u, v, beta) = base[j], noise[j]
+            rank_one = torch.einsum("pli,pi->pl", x, v).unsqueeze(2) * u.unsqueeze(1)
+            return torch.matmul(x, W[0].T) + b[0] + sign * (rank_one + beta.unsqueeze(1))
+
+        return self._episodes(2 * n + 1, layer)
+
+    def _episodes(self, p: int, layer) -> np.ndarray:
+        """The angles of p policies, each on every lag: `layer(j, x)` the j-th layer's output on x (p, lags, in)."""
+        n = len(self.lags)
         env = AnalyticVectorEnv(
             p * n,
             self.task,
@@ -176,18 +237,18 @@ class ActorEpisodes:
         with torch.no_grad():
             for _ in range(self.steps):
                 x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
-                for j, (W, b) in enumerate(layers):
-                    x = torch.baddbmm(b.unsqueeze(1), x, W.transpose(1, 2))
+                for j in range(len(self.layers)):
+                    x = layer(j, x)
                     x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
                 action = x.reshape(p * n).numpy().astype(np.float64)
                 obs, _, _, _, info = env.step((action * tau_max).reshape(-1, 1))
                 theta.append(info["theta"])
         return np.array(theta).reshape(self.steps + 1, p, n)
 
-    def scores(self, w: np.ndarray, hold_weight: float) -> np.ndarray:
-        """The objective of each weight vector, averaged over the lags: (P,)."""
+    def score(self, angles: np.ndarray, hold_weight: float) -> np.ndarray:
+        """The objective of each policy of `angles` (as `play` gives them), averaged over the lags."""
         start = self.settle_by - SETTLE_MARGIN
-        return objective(self.play(w), self.spec.theta_ref, start, hold_weight).mean(axis=1)
+        return objective(angles, self.spec.theta_ref, start, hold_weight).mean(axis=1)
 
 
 def settle_by(task: str, plant: Plant) -> float:
@@ -212,29 +273,34 @@ def polish(
     `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the stopping rule, which starts its
     patience afresh) and a checkpoint (no replay buffer) after each. `model.num_timesteps` counts
     ES's env steps too. The model's actor ends as ES's mean."""
-    episodes = ActorEpisodes(model, task, plant, lags(config), config.es_steps, config.previous_action)
+    steps = round(config.es_horizon * settle_by(task, plant) / CONTROL_DT)
+    episodes = ActorEpisodes(model, task, plant, lags(config), steps, config.previous_action)
     if resumed is None:
         model.set_parameters(str(best_path), exact_match=True, device="cpu")
-        es = SearchGradient(episodes.weights, config.es_directions, config.es_sigma, config.es_learning_rate, seed)
-        evaluation.rule.stopped, evaluation.rule.stale = None, 0
+    es = SearchGradient(
+        episodes.weights, config.es_directions, config.es_sigma, config.es_learning_rate, seed, episodes.segments
+    )
+    if resumed is None:
+        evaluation.rule.stopped, evaluation.rule.stale = None, 0  # patience afresh
     else:  # a resumed run goes straight here: the callbacks and the logger learn() would have set up
         state, folder = resumed
         tb = getattr(model, "tensorboard_log", None)
         model.set_logger(configure(str(Path(tb) / "es") if tb else None, ["tensorboard"] if tb else []))
         for callback in (evaluation, keeper):
             callback.init_callback(model)
-        es = SearchGradient(episodes.weights, config.es_directions, config.es_sigma, config.es_learning_rate, seed)
         with np.load(folder / "es.npz", allow_pickle=False) as arrays:
             es.restore(state["es"], dict(arrays))
     keeper.parts["es"] = es
-    per_generation = (2 * config.es_directions + 1) * len(episodes.lags) * config.es_steps
+    evaluation.rule.min_gain = 0.0  # ES lowers the ISE in steps each below fast's 1 %: any new best is a gain
+    per_generation = (2 * config.es_directions + 1) * len(episodes.lags) * steps
     start, before = time.perf_counter(), log.elapsed
     from tqdm.auto import tqdm
 
     bar = tqdm(total=config.es_generations, initial=es.steps, unit="gen", desc="ES", disable=not progress)
     try:
         while es.steps < config.es_generations:
-            scores = episodes.scores(np.concatenate([es.ask(), es.w[None]]), config.es_hold_weight)
+            es.ask()
+            scores = episodes.score(episodes.play_around(es.w, es.factors, es.sigma), config.es_hold_weight)
             es.tell(scores[:-1])
             model.num_timesteps += per_generation
             bar.update(1)
