@@ -88,8 +88,7 @@ def test_shipped_smooth_policy_meets_its_goals(task, backend, dp_ise, dqn_episod
     DQN's torque variation or less, and still held with one step of sensor latency (by 3 s, as the
     lab set's success)."""
     algo = shipped_continuous(task)
-    if algo is None:  # issue 17 is open: the tasks whose goals no algorithm met yet (docs/training.md)
-        pytest.skip(f"no continuous policy is shipped for {task} yet")
+    assert algo is not None, f"no continuous policy is shipped for {task}"
     env = EllipticCylinderEnv(task=task, backend=backend, action_type="continuous")
     controller = make_controller(algo, env)
     assert controller.meta["task"] == task and controller.meta["algo"] == algo

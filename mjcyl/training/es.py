@@ -11,13 +11,17 @@ scalable alternative to reinforcement learning") perturb all of the actor's weig
 score each perturbed policy by whole episodes: an earlier switch with the full push after it is
 seen as one change.
 
-Each generation draws N directions ε_i ~ N(0, I) over the weights w of the actor's layers, plays
-w ± σ ε_i (antithetic pairs) and w itself, each on every sensor lag the config trains with, from the
-task's start at rest for `es_horizon` × the paper's settling time (the analytic backend: one numpy
-call steps them all), and scores each by the objective below, averaged over the lags. Centred ranks of the scores
-(robust to their scale) give the search gradient g = Σ_i (r_i⁺ − r_i⁻) ε_i / (2 N σ), and Adam steps
-w against it. The objective, lower better, is the goals' own measure (issue 17) with the settle and
-hold as hinges from t_s, 50 ms before the paper's settling time, on:
+Each generation draws N directions ε_i over the weights w of the actor's layers (a rank-one u vᵀ on
+each weight matrix, u and v standard normal, and Gaussian on each bias: the covariance of Gaussian
+noise, so the same search gradient to first order, but the 2N + 1 policies share each layer's
+product with w's matrix), plays w ± σ ε_i (antithetic pairs) and w itself, each on every sensor lag
+the config trains with, from the task's start at rest for `es_horizon` × the paper's settling time
+(the analytic backend: one numpy call steps them all), and scores each by the objective below,
+averaged over the lags. Centred ranks of the scores (robust to their scale) give the search
+gradient g = Σ_i (r_i⁺ − r_i⁻) ε_i / (2 N σ), and Adam steps w against it.
+
+The objective, lower better, is the goals' own measure (issue 17) with the settle and hold as
+hinges from t_s, 50 ms before the paper's settling time, on:
 
     Σ e² Δt  +  Σ_{t ≥ t_s} Δt [hold_weight · relu(|e| − HOLD) + SETTLE_WEIGHT · relu(|e| − SETTLE_BAND)]
 
