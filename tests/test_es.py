@@ -21,7 +21,7 @@ from mjcyl.training.train import make_model, make_vec_env
 from mjcyl.wrappers import Latency
 
 TINY = get_config("td3-es").replace(
-    n_envs=4, learning_starts=200, eval_freq=600, checkpoint_freq=600, buffer_size=5000, patience=-1, batch_size=64,
+    n_envs=4, learning_starts=200, eval_freq=400, checkpoint_freq=400, buffer_size=5000, patience=-1, batch_size=64,
     es_directions=4, es_generations=6, es_eval_every=2, es_horizon=60 * 0.01 / 0.68,
 )  # fmt: skip
 
@@ -73,7 +73,7 @@ def test_the_objective_by_hand():
 
 @pytest.fixture(scope="module")
 def model():
-    config, plant = get_config("td3-es"), make_plant(None)
+    config, plant = get_config("td3-es").replace(buffer_size=1000), make_plant(None)
     model = make_model(config, make_vec_env(config, "h2v", "analytic", plant), "h2v", plant, 0, None)
     with torch.no_grad():
         model.actor.mu[-2].weight.mul_(30.0)  # a random actor that pushes hard enough to move
@@ -125,12 +125,12 @@ def swinging_up(monkeypatch):
 
 def test_mjcyl_train_hands_over_to_es_and_a_killed_run_resumes_to_the_same_actor(tmp_path, monkeypatch):
     swinging_up(monkeypatch)
-    straight = train("h2v", config=TINY, timesteps=600, out=tmp_path / "a", progress=False)
+    straight = train("h2v", config=TINY, timesteps=400, out=tmp_path / "a", progress=False)
     per_generation = (2 * 4 + 1) * 2 * 60  # (2N + 1) policies, lags 0 and 1, 60 steps (h2v: 0.68 s to settle)
-    assert straight["timesteps"] == 600 + 6 * per_generation
+    assert straight["timesteps"] == 400 + 6 * per_generation
     assert straight["stopped"] == "ES's 6 generations were run"
     evals = list(csv.DictReader((tmp_path / "a" / "eval.csv").open()))
-    assert [int(r["timesteps"]) for r in evals] == [600 + g * per_generation for g in (0, 2, 4, 6)]
+    assert [int(r["timesteps"]) for r in evals] == [400 + g * per_generation for g in (0, 2, 4, 6)]
 
     real_save = Checkpoint.save
 
@@ -141,11 +141,11 @@ def test_mjcyl_train_hands_over_to_es_and_a_killed_run_resumes_to_the_same_actor
 
     monkeypatch.setattr(Checkpoint, "save", save_then_die)
     with pytest.raises(KeyboardInterrupt):
-        train("h2v", config=TINY, timesteps=600, out=tmp_path / "b", progress=False)
+        train("h2v", config=TINY, timesteps=400, out=tmp_path / "b", progress=False)
     monkeypatch.setattr(Checkpoint, "save", real_save)
     saved = json.loads((tmp_path / "b" / "checkpoint" / "checkpoint.json").read_text())
     assert saved["es"]["steps"] == 4 and not any((tmp_path / "b" / "checkpoint").glob("*/replay.pkl"))
-    resumed = train("h2v", config=TINY, timesteps=600, out=tmp_path / "b", resume=True, progress=False)
+    resumed = train("h2v", config=TINY, timesteps=400, out=tmp_path / "b", resume=True, progress=False)
     assert resumed["timesteps"] == straight["timesteps"]
     from stable_baselines3 import TD3
 

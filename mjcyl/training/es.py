@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -45,6 +46,10 @@ from mjcyl.paper import reported
 from mjcyl.tasks import get_task
 from mjcyl.timing import CONTROL_DT
 from mjcyl.vec_env import AnalyticVectorEnv
+
+if TYPE_CHECKING:
+    from mjcyl.training.callbacks import Checkpoint, EpisodeLog, Evaluation
+    from mjcyl.training.config import TrainConfig
 
 HOLD = 0.001  # rad: the hold's hinge: half the goal's 2 mrad band, so the band has room for the latencies
 SETTLE_WEIGHT = 100.0  # per rad: outside the settle band after t_s costs 100 × more than inside it
@@ -264,19 +269,29 @@ def settle_by(task: str, plant: Plant) -> float:
     return paper.settling_time
 
 
-def lags(config) -> tuple[int, ...]:
+def lags(config: TrainConfig) -> tuple[int, ...]:
     """The sensor lags ES plays each policy on: those the config trains with."""
     return tuple(range(config.latency + 1)) if config.latency_mix else (config.latency,)
 
 
 def polish(
-    model, config, task: str, plant: Plant, seed: int, evaluation, keeper, log, best_path, progress: bool, resumed=None
+    model,
+    config: TrainConfig,
+    task: str,
+    plant: Plant,
+    seed: int,
+    evaluation: Evaluation,
+    keeper: Checkpoint,
+    log: EpisodeLog,
+    best_path: Path,
+    progress: bool,
+    resumed: dict | None = None,
 ) -> None:
-    """ES's phase of a run (module doc): from the actor in `best_path` (or, `resumed`, the checkpoint's
-    (state, folder)), `config.es_generations` generations at most, with an evaluation every
-    `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the stopping rule, which starts its
-    patience afresh) and a checkpoint (no replay buffer) after each. `model.num_timesteps` counts
-    ES's env steps too. The model's actor ends as ES's mean."""
+    """ES's phase of a run (module doc): from the actor in `best_path` (or, `resumed`, the state of the
+    run's checkpoint inside it, as read_checkpoint gives it), `config.es_generations` generations at
+    most, with an evaluation every `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the
+    stopping rule, which starts its patience afresh) and a checkpoint (no replay buffer) after each.
+    `model.num_timesteps` counts ES's env steps too. The model's actor ends as ES's mean."""
     steps = round(config.es_horizon * settle_by(task, plant) / CONTROL_DT)
     episodes = ActorEpisodes(model, task, plant, lags(config), steps, config.previous_action)
     if resumed is None:
@@ -287,13 +302,12 @@ def polish(
     if resumed is None:
         evaluation.rule.stopped, evaluation.rule.stale = None, 0  # patience afresh
     else:  # a resumed run goes straight here: the callbacks and the logger learn() would have set up
-        state, folder = resumed
         tb = getattr(model, "tensorboard_log", None)
         model.set_logger(configure(str(Path(tb) / "es") if tb else None, ["tensorboard"] if tb else []))
         for callback in (evaluation, keeper):
             callback.init_callback(model)
-        with np.load(folder / "es.npz", allow_pickle=False) as arrays:
-            es.restore(state["es"], dict(arrays))
+        with np.load(resumed["folder"] / "es.npz", allow_pickle=False) as arrays:
+            es.restore(resumed["es"], dict(arrays))
     keeper.parts["es"] = es
     evaluation.rule.min_gain = 0.0  # ES lowers the ISE in steps each below fast's 1 %: any new best is a gain
     per_generation = (2 * config.es_directions + 1) * len(episodes.lags) * steps

@@ -379,7 +379,7 @@ def train(
     if config.es_directions and (in_es or evaluation.swung_up is not None):
         how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
         log.say(f"evolution strategies on the actor {how}")
-        resumed = (checkpoint, checkpoint["folder"]) if in_es else None
+        resumed = checkpoint if in_es else None
         es.polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
