@@ -269,13 +269,13 @@ TD3_ES = TD3_SWING.replace(
     name="td3-es",
     # measured (h2v, h2h): td3-swing's swing-up, then ES on its actor (mjcyl.training.es; docs/training.md): td3-swing
     # alone plateaued at 1.16-1.22 x (h2v) and 1.05-1.12 x (h2h) the optimum's ISE
-    es_directions=32,  # chosen: 65 policies a generation, 0.5 s (h2v) to 1.1 s (h2h) on one core
+    es_directions=32,  # chosen: 65 policies a generation, 0.6 s (h2v) to 1.1 s (h2h) on one core
     es_after=0,  # chosen: ES from the first policy that settles by the paper's time
     es_sigma=0.003,  # chosen: a twentieth of the layers' initial weights (1/sqrt(256))
     es_learning_rate=3e-3,  # measured: h2v from 0.99 to 0.88 (lag 0) in 70 generations; 1e-3 took 200
     es_horizon=2.0,  # chosen: 1.36 s on h2v, 2.92 s on h2h: the swing-up and as long again of the hold
     es_hold_weight=1.0,  # measured: with 1 and 5 alike, band 0.1-0.2 mrad (h2v); 0 (the ISE alone) 5.9 mrad
-    es_generations=300,  # chosen: 2.5 (h2v) to 5.5 min (h2h) of ES
+    es_generations=300,  # chosen: 4 (h2v) to 5.5 min (h2h) of ES, two trainings side by side
     es_eval_every=5,  # chosen: an evaluation (0.3 s with the one a step late) every ~8 s of ES
 )
 
