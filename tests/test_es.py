@@ -82,35 +82,24 @@ def model():
 
 @pytest.mark.parametrize("lag", [0, 1])
 def test_the_batched_episodes_are_the_envs_own(model, lag):
-    """ActorEpisodes plays weight vectors together on the vector env; each must give the angles the
-    env's rollout gives for the actor with those weights (one step late through the Latency wrapper)."""
+    """play_around plays w ± σ ε_i and w together on the vector env, each layer's product shared;
+    each must give the angles the env's rollout gives for the actor with those weights (one step
+    late through the Latency wrapper)."""
     episodes = ActorEpisodes(model, "h2v", make_plant(None), (0, 1), steps=150)
     w0 = episodes.weights
-    shifted = w0 + 0.02 * np.random.default_rng(0).standard_normal(w0.size)
-    angles = episodes.play(np.stack([w0, shifted]))
-    assert angles.shape == (151, 2, 2)
-    for i, w in enumerate((w0, shifted)):
+    es = SearchGradient(w0, directions=2, sigma=0.02, learning_rate=1e-3, seed=0, segments=episodes.segments)
+    eps = es.ask()
+    angles = episodes.play_around(w0, es.factors, es.sigma)
+    assert angles.shape == (151, 5, 2)
+    for i, w in ((0, w0 + es.sigma * eps[0]), (3, w0 - es.sigma * eps[1]), (4, w0)):
         episodes.load(w)
         env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
         controller = make_policy_controller(model, env.theta_ref, env.tau_max)
         theta = rollout(Latency(env, lag) if lag else env, controller).theta[:151]
         assert np.ptp(theta) > 0.05  # it moved
         np.testing.assert_allclose(angles[:, i, lag], theta, atol=1e-5)
+    assert np.abs(angles[:, 0, lag] - angles[:, 4, lag]).max() > 1e-3  # and the perturbations matter
     episodes.load(w0)
-
-
-def test_the_shared_products_play_the_perturbed_policies(model):
-    """play_around (each layer's product with w shared, a rank-one term per policy) must give the
-    angles that playing the 2N + 1 weight vectors one by one gives."""
-    episodes = ActorEpisodes(model, "h2v", make_plant(None), (0, 1), steps=80)
-    es = SearchGradient(
-        episodes.weights, directions=3, sigma=0.01, learning_rate=1e-3, seed=2, segments=episodes.segments
-    )
-    eps = es.ask()
-    every = np.concatenate([es.w + es.sigma * eps, es.w - es.sigma * eps, es.w[None]])
-    shared, one_by_one = episodes.play_around(es.w, es.factors, es.sigma), episodes.play(every)
-    assert np.ptp(one_by_one[-1, :, 0]) > 1e-3  # the perturbations change the episodes
-    np.testing.assert_allclose(shared, one_by_one, atol=1e-5)
 
 
 def swinging_up(monkeypatch):

@@ -149,7 +149,7 @@ class SearchGradient:
 class ActorEpisodes:
     """Many versions of one TD3 actor (its weights as flat vectors) played at once on the analytic
     backend from the task's start at rest, each on every lag in `lags`: the actor's own input
-    features, then its layers as batched matrix products."""
+    features, then its layers sharing each product with the mean's matrix."""
 
     def __init__(
         self, model, task: str, plant: Plant, lags: tuple[int, ...], steps: int, previous_action: bool = False
@@ -195,21 +195,10 @@ class ActorEpisodes:
             i += nw + nb
         return out
 
-    def play(self, w: np.ndarray) -> np.ndarray:
-        """The angles of the episodes of the P weight vectors w (P, D): (steps + 1, P, len(lags))."""
-        w = np.atleast_2d(w)
-        layers = self._unflatten(torch.as_tensor(w, dtype=torch.float32))
-
-        def layer(j: int, x: torch.Tensor) -> torch.Tensor:
-            W, b = layers[j]
-            return torch.baddbmm(b.unsqueeze(1), x, W.transpose(1, 2))
-
-        return self._episodes(w.shape[0], layer)
-
     def play_around(self, w: np.ndarray, factors: list, sigma: float) -> np.ndarray:
-        """The angles of w + σ ε_i, then w − σ ε_i, then w, for the directions of SearchGradient's
-        `factors` (with `segments` these), as `play` gives them for the 2N + 1 weight vectors: each
-        layer's product with w's matrix is shared, and each policy adds its rank-one term."""
+        """The angles (steps + 1, 2N + 1, len(lags)) of the episodes of w + σ ε_i, then w − σ ε_i, then
+        w, for the directions of SearchGradient's `factors` (with `segments` these): each layer's
+        product with w's matrix is shared, and each policy adds its rank-one term."""
         n = factors[0][0].shape[0]
         base = self._unflatten(torch.as_tensor(w[None], dtype=torch.float32))
         sign = torch.tensor([sigma] * n + [-sigma] * n + [0.0], dtype=torch.float32)[:, None, None]
@@ -255,7 +244,7 @@ class ActorEpisodes:
         return np.array(theta).reshape(self.steps + 1, p, n)
 
     def score(self, angles: np.ndarray, hold_weight: float) -> np.ndarray:
-        """The objective of each policy of `angles` (as `play` gives them), averaged over the lags."""
+        """The objective of each policy of `angles` (as `play_around` gives them), averaged over the lags."""
         start = self.settle_by - SETTLE_MARGIN
         return objective(angles, self.spec.theta_ref, start, hold_weight).mean(axis=1)
 
