@@ -3,13 +3,15 @@ of numpy values, mjcyl's cache folder, and signatures on the files a run writes 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import hmac
 import json
 import os
 import secrets
+import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
@@ -69,6 +71,25 @@ def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> Path:
     return path
 
 
+@contextlib.contextmanager
+def replacing(path: Path) -> Iterator[Path]:
+    """A hidden path beside `path`, with its suffix (ffmpeg picks the format by it), for a writer that
+    wants a path (ffmpeg, SB3's save): renamed onto `path` when the block ends, removed if it raises,
+    so neither a kill nor a full disk leaves half a file under the name or harms the one there before.
+    Not made here: the writer makes it with the user's usual mode (mkstemp's would be 0600)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}{path.suffix}")
+    try:
+        yield temp
+        with temp.open("rb") as f:  # on disk before the name points at it
+            os.fsync(f.fileno())
+        os.replace(temp, path)
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+
+
 def json_default(value):
     """json.dumps(default=...): numpy scalars as Python numbers."""
     if isinstance(value, np.generic):
@@ -85,38 +106,79 @@ def cache_dir() -> Path:
 
 # -- signatures: "this file was written by mjcyl on this machine, for this user" ----------------------
 # Some files only pickle can read (SB3's model zip with its schedules, the replay buffer of a
-# checkpoint). mjcyl signs those it writes with an HMAC under a key that never leaves the user's
-# cache folder, and unpickles a file unasked only if its signature checks: a file made elsewhere,
-# or changed since, needs the user's explicit word (--trust-checkpoint).
+# checkpoint). mjcyl signs those it writes, with what they claim to be, by an HMAC under a key of
+# this user's alone, and unpickles a file unasked only if its signature checks, on the very bytes
+# it then loads: a file made elsewhere, or changed since, needs the user's explicit word
+# (--trust-checkpoint). The key is kept apart from the cache (which holds tables that may come
+# from elsewhere), and used only where no other user can have written or replaced it.
 KEY_FILE = "signing.key"
 
 
+class SigningKeyError(ValueError):
+    """The signing key cannot be trusted or made; the message says why and what to do."""
+
+
+def key_dir() -> Path:
+    """$XDG_STATE_HOME/mjcyl, else ~/.local/state/mjcyl: this user's state, not a cache."""
+    return Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state") / "mjcyl"
+
+
+def _check_private(path: Path, mode: int) -> None:
+    """Refuse a key (or a folder on its way) that another user owns or could write: whoever can
+    write the key, or replace it in its folder, can sign a payload that --resume would run."""
+    info = path.lstat()
+    if stat.S_ISLNK(info.st_mode):
+        raise SigningKeyError(f"{str(path)!r} is a symbolic link")
+    if info.st_uid not in (os.geteuid(), 0):
+        raise SigningKeyError(f"{str(path)!r} belongs to another user (uid {info.st_uid})")
+    sticky = stat.S_ISDIR(info.st_mode) and info.st_mode & stat.S_ISVTX  # /tmp: others cannot move what is ours
+    if info.st_mode & mode and not sticky:
+        raise SigningKeyError(f"{str(path)!r} can be written by others (mode {info.st_mode & 0o7777:o})")
+
+
 def _key() -> bytes:
-    path = cache_dir() / KEY_FILE
-    if not path.is_file():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # written whole under another name, then linked into place (which fails if the key exists):
-        # a process making it at the same time reads the whole key, never an empty or a half-written one
-        descriptor, temp = tempfile.mkstemp(dir=path.parent, prefix=".signing-")  # mode 0600
-        try:
-            with os.fdopen(descriptor, "wb") as f:
-                f.write(secrets.token_bytes(32))
-            os.link(temp, path)
-        except FileExistsError:  # another process made it first
-            pass
-        finally:
-            os.unlink(temp)
-    return path.read_bytes()
+    folder = key_dir()
+    path = folder / KEY_FILE
+    what = "; fix it (the key must be yours, mode 0600, in a folder only you can write) or set XDG_STATE_HOME"
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        real = folder.resolve()  # the folders as they are on disk, no link among them
+        for part in (real, *real.parents):
+            _check_private(part, 0o022)
+        if not path.exists():
+            # written whole under another name, then linked into place (which fails if the key exists):
+            # a process making it at the same time reads the whole key, never an empty or half-written one
+            descriptor, temp = tempfile.mkstemp(dir=folder, prefix=".signing-")  # mode 0600
+            try:
+                with os.fdopen(descriptor, "wb") as f:
+                    f.write(secrets.token_bytes(32))
+                os.link(temp, path)
+            except FileExistsError:  # another process made it first
+                pass
+            finally:
+                os.unlink(temp)
+        _check_private(path, 0o077)
+        key = path.read_bytes()
+    except OSError as error:
+        reason = error.strerror or error
+        raise SigningKeyError(f"the signing key {str(path)!r} cannot be read or made: {reason}{what}") from None
+    except SigningKeyError as error:
+        raise SigningKeyError(f"the signing key is not used: {error}{what}") from None
+    if len(key) != 32:
+        raise SigningKeyError(f"the signing key {str(path)!r} is not 32 bytes; delete it (a new one is made){what}")
+    return key
 
 
-def sign(files: dict[str, Path]) -> str:
-    """The signature of these files (name -> path): an HMAC-SHA256 of their names and contents."""
-    digests = {name: hashlib.sha256(Path(path).read_bytes()).hexdigest() for name, path in sorted(files.items())}
-    return hmac.new(_key(), json.dumps(digests, sort_keys=True).encode(), hashlib.sha256).hexdigest()
+def sign(contents: dict[str, bytes], claims: dict) -> str:
+    """The signature of these files' bytes (name -> bytes) together with what they claim to be (plain
+    JSON: the run, its step counts): an HMAC-SHA256 under this user's key."""
+    digests = {name: hashlib.sha256(content).hexdigest() for name, content in contents.items()}
+    message = json.dumps({"files": digests, "claims": claims}, sort_keys=True, default=json_default)
+    return hmac.new(_key(), message.encode(), hashlib.sha256).hexdigest()
 
 
-def signed(files: dict[str, Path], signature: str | None) -> bool:
-    """Whether `signature` is this user's mjcyl's signature of exactly these files as they are now."""
-    if not signature or not all(Path(path).is_file() for path in files.values()):
+def signed(contents: dict[str, bytes], claims: dict, signature: object) -> bool:
+    """Whether `signature` is this user's mjcyl's signature of exactly these bytes and claims."""
+    if not isinstance(signature, str) or not signature:
         return False
-    return hmac.compare_digest(sign(files), signature)
+    return hmac.compare_digest(sign(contents, claims), signature)

@@ -217,9 +217,10 @@ def test_a_checkpoint_from_elsewhere_is_not_resumed_unasked(tmp_path):
 def test_processes_that_make_the_signing_key_at_once_all_read_the_same_whole_key(tmp_path):
     """pytest-xdist's workers, or two trainings started together, each sign with the one key."""
     script = "import sys; from mjcyl.files import _key; sys.stdout.write(_key().hex())"
-    env = {**os.environ, "MJCYL_CACHE": str(tmp_path)}
+    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path)}
     procs = [subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE) for _ in range(8)]
     keys = {proc.communicate()[0] for proc in procs}
     assert len(keys) == 1 and len(bytes.fromhex(keys.pop().decode())) == 32
-    assert [p.name for p in tmp_path.iterdir()] == ["signing.key"]  # no temporary file left behind
-    assert (tmp_path / "signing.key").stat().st_mode & 0o777 == 0o600
+    folder = tmp_path / "mjcyl"
+    assert [p.name for p in folder.iterdir()] == ["signing.key"]  # no temporary file left behind
+    assert (folder / "signing.key").stat().st_mode & 0o777 == 0o600 and folder.stat().st_mode & 0o777 == 0o700

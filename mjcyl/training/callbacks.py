@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
-import tempfile
 import time
 from collections import deque
 from pathlib import Path
@@ -21,7 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mjcyl.control.trained import make_policy_controller, policy_actions
 from mjcyl.env import EllipticCylinderEnv
-from mjcyl.files import sign, signed, write_atomic
+from mjcyl.files import replacing, sign, signed, write_atomic
 from mjcyl.paper import beats_paper_rl
 from mjcyl.rollout import rollout
 
@@ -52,12 +50,19 @@ class EpisodeEpsilon:
 
 
 def save_atomic(model, path: Path) -> None:
-    """model.save to a temporary name beside `path`, then rename: a kill never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".zip", delete=False) as tmp:
-        pass
-    model.save(tmp.name)
-    os.replace(tmp.name, path)
+    """model.save to a temporary name beside `path`, then rename: neither a kill nor a full disk leaves
+    half a file, or a temporary one, behind."""
+    with replacing(path) as temp:
+        model.save(temp)
+
+
+def field(state: dict, key: str, *kinds: type):
+    """state[key] if it is of one of `kinds` (a flag is no number), else TypeError: a checkpoint's
+    state, told apart from a wrongly edited one before it is used."""
+    value = state[key]
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        raise TypeError(f"{key} is {value!r}, not {' or '.join(kind.__name__ for kind in kinds)}")
+    return value
 
 
 class EpisodeLog(BaseCallback):
@@ -154,7 +159,8 @@ class EpisodeLog(BaseCallback):
     def restore(self, state: dict, timesteps: int) -> None:
         """Take the state saved with a checkpoint at `timesteps` (and DQN's ε with its episode
         count), and drop log rows written after it."""
-        self.best_reward, self.elapsed, self.episodes = state["best_reward"], state["elapsed"], state["episodes"]
+        self.best_reward = field(state, "best_reward", float, int, type(None))
+        self.elapsed, self.episodes = field(state, "elapsed", float, int), field(state, "episodes", int)
         if self.epsilon is not None:
             self.epsilon.episodes = self.episodes
         truncate_csv(self.path, timesteps)
@@ -201,8 +207,10 @@ class StoppingRule:
         return {"best": self.best, "criterion": self.criterion, "stale": self.stale}
 
     def restore(self, state: dict) -> None:
-        self.best, self.criterion = state["best"], state["criterion"]
-        self.stale = state.get("stale", state.get("since_best", 0))  # since_best: checkpoints before min_gain
+        self.best, self.criterion = field(state, "best", dict, type(None)), field(state, "criterion", dict, type(None))
+        if self.best is not None:
+            field(self.best, "ise", float, int), field(self.best, "beats_paper", bool)
+        self.stale = field({"stale": state.get("stale", state.get("since_best", 0))}, "stale", int)  # since_best: older
 
 
 class Evaluation(BaseCallback):
@@ -306,7 +314,7 @@ class Evaluation(BaseCallback):
 
     def restore(self, state: dict, timesteps: int) -> None:
         self.rule.restore(state)
-        self.last, self.swung_up = state["last"], state.get("swung_up")
+        self.last, self.swung_up = field(state, "last", int), field(state, "swung_up", int, type(None))
         truncate_csv(self.path, timesteps)
 
 
@@ -358,11 +366,12 @@ class Checkpoint(BaseCallback):
     """Every `freq` env steps: the model, its replay buffer and the other callbacks' state into a new
     folder ckpt-<steps>/, then `checkpoint.json` is renamed into place to point at it, then older
     folders go. A kill at any moment leaves the previous complete checkpoint; --resume loses at most
-    one interval."""
+    one interval. `run` (the run's identity: its id, task, backend, seed, config and plant) is signed
+    with the files and the step counts, so a checkpoint resumes only the run that wrote it."""
 
-    def __init__(self, directory: Path, freq: int, parts: dict) -> None:
+    def __init__(self, directory: Path, freq: int, parts: dict, run: dict) -> None:
         super().__init__()
-        self.directory, self.freq, self.parts = directory, freq, parts
+        self.directory, self.freq, self.parts, self.run = directory, freq, parts, run
         self.last = 0
 
     def _on_step(self) -> bool:
@@ -374,50 +383,87 @@ class Checkpoint(BaseCallback):
     def save(self, replay: bool = True) -> None:
         """Without `replay`, no replay buffer (ES's phase: the learner is done with it)."""
         folder = self.directory / f"ckpt-{self.num_timesteps:012d}"
-        folder.mkdir(parents=True, exist_ok=True)
-        self.model.save(folder / "model.zip")
-        if replay and hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
-            self.model.save_replay_buffer(folder / "replay.pkl")
-        for name, part in self.parts.items():  # plain arrays (np.load reads them without pickle)
-            if hasattr(part, "arrays"):
-                np.savez(folder / f"{name}.npz", **part.arrays())
-        state = {name: part.state() for name, part in self.parts.items()}
-        state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last)
-        state["signature"] = sign(_pickled(folder))  # --resume unpickles these only if it checks
-        _write_json_atomic(self.directory / "checkpoint.json", state)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / "model.zip")
+            if replay and hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
+                self.model.save_replay_buffer(folder / "replay.pkl")
+            for name, part in self.parts.items():  # plain arrays (np.load reads them without pickle)
+                if hasattr(part, "arrays"):
+                    np.savez(folder / f"{name}.npz", **part.arrays())
+            state = {name: part.state() for name, part in self.parts.items()}
+            state.update(folder=folder.name, timesteps=self.num_timesteps, checkpoint_last=self.last, run=self.run)
+            state["signature"] = sign(_contents(folder), state)  # --resume unpickles the files only if it checks
+            _write_json_atomic(self.directory / "checkpoint.json", state)
+        except BaseException:  # a full disk, a kill: the previous checkpoint stays the one named, whole
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
         for old in self.directory.glob("ckpt-*"):
             if old != folder:
                 shutil.rmtree(old, ignore_errors=True)
 
 
-def read_checkpoint(directory: Path, trust: bool = False) -> dict | None:
-    """The state of the newest complete checkpoint in `directory`, or None. Its model and replay
-    buffer can only be unpickled, so unless `trust`, they must carry the signature that this
-    user's mjcyl put on them when it wrote them (mjcyl.files.sign): a checkpoint from elsewhere,
-    or changed since, raises UntrustedFileError instead of running whatever it holds."""
-    index = directory / "checkpoint.json"
-    if not index.is_file():
-        return None
-    state = json.loads(index.read_text())
-    folder = directory / Path(str(state["folder"])).name  # a name inside `directory`, nothing else
-    if not trust and not signed(_pickled(folder), state.get("signature")):
-        raise UntrustedFileError(
-            f"the checkpoint in {str(folder)!r} was not written by mjcyl for this user, or was changed since "
-            "(its signature does not check); --resume unpickles its model and replay buffer, which runs any "
-            "code in them. If you trust whoever made it, pass --trust-checkpoint"
-        )
-    state["folder"] = folder
-    return state
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be resumed; the message names the file and says what to do."""
 
 
 class UntrustedFileError(ValueError):
     """A file that only unpickling can read, not known to be this user's own."""
 
 
-def _pickled(folder: Path) -> dict[str, Path]:
-    """The files of a checkpoint that only pickle reads (PPO's has no replay buffer)."""
-    files = {"model.zip": folder / "model.zip", "replay.pkl": folder / "replay.pkl"}
-    return {name: path for name, path in files.items() if name == "model.zip" or path.is_file()}
+MAX_INDEX_BYTES = 16 * 2**20  # checkpoint.json: a few kB of callback state; more is not one
+# checkpoint.json's fields read before anything else, with their types
+INDEX_FIELDS = {"folder": str, "timesteps": int, "checkpoint_last": int, "log": dict, "run": dict}
+
+
+def read_checkpoint(directory: Path, trust: bool = False) -> dict | None:
+    """The state of the newest complete checkpoint in `directory`, or None if it has none; the files'
+    bytes in "files" (read once: what is checked is what is loaded), the folder in "folder". Its model
+    and replay buffer can only be unpickled, so unless `trust` they must carry the signature that
+    this user's mjcyl put on them, with checkpoint.json's claims, when it wrote them
+    (mjcyl.files.sign): a checkpoint from elsewhere, or changed since, raises UntrustedFileError
+    instead of running whatever it holds."""
+    index = directory / "checkpoint.json"
+    if not index.is_file():
+        return None
+    redo = "delete the run folder, or start a new run with another --out"
+    with index.open("rb") as f:
+        text = f.read(MAX_INDEX_BYTES + 1)
+    try:
+        state = json.loads(text) if len(text) <= MAX_INDEX_BYTES else None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        state = None
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{str(index)!r} is not a checkpoint's index (not a JSON object); {redo}")
+    folder = directory / Path(str(state.get("folder"))).name  # a name inside `directory`, nothing else
+    contents = _contents(folder)
+    claims = {key: value for key, value in state.items() if key != "signature"}
+    if not trust and not signed(contents, claims, state.get("signature")):
+        raise UntrustedFileError(
+            f"the checkpoint in {str(folder)!r} was not written by mjcyl for this user, or was changed since "
+            "(its signature does not check); --resume unpickles its model and replay buffer, which runs any "
+            "code in them. If you trust whoever made it, pass --trust-checkpoint"
+        )
+    wrong = [key for key, kind in INDEX_FIELDS.items() if not _has(state, key, kind)]
+    if wrong or "model.zip" not in contents or min(state["timesteps"], state["checkpoint_last"]) < 0:
+        what = f"its fields {wrong} are missing or of the wrong type" if wrong else "no model.zip, or negative steps"
+        raise CheckpointError(f"{str(index)!r} does not describe a checkpoint ({what}); {redo}")
+    return {**state, "folder": folder, "files": contents}
+
+
+def _has(state: dict, key: str, kind: type) -> bool:
+    try:
+        field(state, key, kind)
+    except (KeyError, TypeError):
+        return False
+    return True
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    """The bytes of every file in a checkpoint's folder, by name (none if it is not a folder)."""
+    if not folder.is_dir():
+        return {}
+    return {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
 
 
 def truncate_csv(path: Path, timesteps: int) -> None:

@@ -32,6 +32,7 @@ Nothing of ES is stored in the policy: it stays a TD3 actor, saved and played as
 
 from __future__ import annotations
 
+import io
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -295,7 +296,7 @@ def polish(
         model.set_logger(configure(str(Path(tb) / "es") if tb else None, ["tensorboard"] if tb else []))
         for callback in (evaluation, keeper):
             callback.init_callback(model)
-        with np.load(resumed["folder"] / "es.npz", allow_pickle=False) as arrays:
+        with np.load(io.BytesIO(resumed["files"]["es.npz"]), allow_pickle=False) as arrays:  # the bytes signed
             es.restore(resumed["es"], dict(arrays))
     keeper.parts["es"] = es
     evaluation.rule.min_gain = 0.0  # ES lowers the ISE in steps each below fast's 1 %: any new best is a gain

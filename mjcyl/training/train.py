@@ -8,9 +8,11 @@ config.json (the exact config, task, backend, seed and library versions) and che
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import platform
+import secrets
 import time
 from pathlib import Path
 
@@ -30,6 +32,7 @@ from mjcyl.tasks import get_task
 from mjcyl.training import es
 from mjcyl.training.callbacks import (
     Checkpoint,
+    CheckpointError,
     EpisodeEpsilon,
     EpisodeLog,
     Evaluation,
@@ -272,48 +275,35 @@ def train(
         raise ValueError(f"timesteps must be > 0, got {timesteps}")
     plant = make_plant(plant, **parameters)
     out = Path(out) if out is not None else default_run_dir(task, backend, config, seed)
+    asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), "plant": plant.to_dict()}
     checkpoint = read_checkpoint(out / "checkpoint", trust=trust_checkpoint) if resume else None
+    started = (out / "log.csv").exists()
     if resume and checkpoint is None:
-        raise FileNotFoundError(f"--resume: no checkpoint in {str(out / 'checkpoint')!r} to resume from")
-    if not resume and (out / "log.csv").exists():
-        raise FileExistsError(f"{str(out)!r} already holds a run; pass --resume to continue it, or another --out")
+        hint = " (it stopped before its first checkpoint, at checkpoint_freq env steps)" if started else ""
+        raise FileNotFoundError(
+            f"--resume: no checkpoint in {str(out / 'checkpoint')!r} to resume from{hint}; "
+            "delete the folder to start it again, or give another --out"
+        )
+    if not resume and started:
+        how = "pass --resume to continue it" if (out / "checkpoint" / "checkpoint.json").is_file() else (
+            "it has no checkpoint to resume (it stopped before its first one): delete the folder"
+        )
+        raise FileExistsError(f"{str(out)!r} already holds a run; {how}, or give another --out")
     if checkpoint is not None:
-        saved = json.loads((out / "config.json").read_text())
-        asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), "plant": plant.to_dict()}
-        differ = sorted(k for k in asked if json.dumps(saved.get(k)) != json.dumps(asked[k]))
-        if differ:
-            raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
-        if timesteps <= checkpoint["timesteps"] and "es" not in checkpoint:  # ES's phase runs by generations
-            raise ValueError(f"--resume: the run already has {checkpoint['timesteps']} steps; ask for more --timesteps")
+        _check_resumable(checkpoint, asked, out, timesteps)
     out.mkdir(parents=True, exist_ok=True)
 
     torch.set_num_threads(1)  # small networks: one thread is fastest here, and results do not depend on cores
-    run = {
-        "task": task,
-        "backend": backend,
-        "seed": seed,
-        "timesteps": timesteps,
-        "plant": plant.to_dict(),
-        "config": config.to_dict(),
-        "versions": _versions(),
-    }
+    # the run's identity, signed into each checkpoint: a checkpoint resumes only the run that wrote it
+    identity = checkpoint["run"] if checkpoint is not None else {"id": secrets.token_hex(8), **asked}
+    run = {**identity, "timesteps": timesteps, "versions": _versions()}
     if checkpoint is None:
         (out / "config.json").write_text(json.dumps(run, indent=1))
     venv = make_vec_env(config, task, backend, plant)
     if checkpoint is None:
         model = make_model(config, venv, task, plant, seed, out / "tb")
     else:
-        # replay_buffer_class None: SB3 sets up the n-step buffer from n_steps again (load_replay_buffer
-        # then brings back its contents); the saved class would make it warn that n_steps is ignored
-        off_policy = config.algo != "ppo"
-        custom = {"replay_buffer_class": None} if off_policy else {}
-        model = algorithm(config).load(
-            checkpoint["folder"] / "model.zip", env=venv, device="cpu", custom_objects=custom
-        )
-        if off_policy and (checkpoint["folder"] / "replay.pkl").is_file():  # none in ES's phase
-            model.load_replay_buffer(checkpoint["folder"] / "replay.pkl")
-        if config.algo == "dqn":
-            model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+        model = _load_checkpoint(checkpoint, config, venv)
     model.mjcyl = {
         "algo": config.algo,
         "task": task,
@@ -356,11 +346,17 @@ def train(
                 config.hold_latency,
                 (es.settle_by(task, plant), config.es_after) if config.es_directions else None,
             )
-    keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks)
+    keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks, identity)
     if checkpoint is not None:
-        log.restore(checkpoint["log"], checkpoint["timesteps"])  # with the episode count (and so DQN's ε)
-        if "evaluation" in callbacks:
-            callbacks["evaluation"].restore(checkpoint["evaluation"], checkpoint["timesteps"])
+        try:
+            log.restore(checkpoint["log"], checkpoint["timesteps"])  # with the episode count (and so DQN's ε)
+            if "evaluation" in callbacks:
+                callbacks["evaluation"].restore(checkpoint["evaluation"], checkpoint["timesteps"])
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:  # only a trusted one gets here
+            raise CheckpointError(
+                f"{str(out / 'checkpoint' / 'checkpoint.json')!r}: its callbacks' state cannot be restored "
+                f"({type(error).__name__}: {error}); delete the run folder, or start a new run with another --out"
+            ) from None
         keeper.last = checkpoint["checkpoint_last"]
 
     start = time.perf_counter()
@@ -419,6 +415,48 @@ def train(
         + (f"; best.zip: ISE {best['ise']:.4f} at {best['timesteps']:,} steps" if best else "")
     )
     return summary
+
+
+def _check_resumable(checkpoint: dict, asked: dict, out: Path, timesteps: int) -> None:
+    """Refuse a checkpoint of another run: other settings than those asked, or another run's id than
+    config.json's (a checkpoint copied between run folders)."""
+    claimed = checkpoint["run"]
+    differ = sorted(key for key in asked if json.dumps(claimed.get(key)) != json.dumps(asked[key]))
+    if differ:
+        raise ValueError(f"--resume: the run in {str(out)!r} was started with other {', '.join(differ)}")
+    try:
+        saved = json.loads((out / "config.json").read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        saved = None
+    if not isinstance(saved, dict) or saved.get("id") != claimed.get("id"):
+        raise CheckpointError(
+            f"--resume: the checkpoint in {str(out / 'checkpoint')!r} is not this run's (its run id "
+            f"{claimed.get('id')!r} is not the one in config.json): it was copied from another run folder; "
+            "resume it there, or start a new run"
+        )
+    if timesteps <= checkpoint["timesteps"] and "es" not in checkpoint:  # ES's phase runs by generations
+        raise ValueError(f"--resume: the run already has {checkpoint['timesteps']} steps; ask for more --timesteps")
+
+
+def _load_checkpoint(checkpoint: dict, config: TrainConfig, venv: VecEnv):
+    """The model (and replay buffer) from the checkpoint's bytes, the very ones its signature checked."""
+    # replay_buffer_class None: SB3 sets up the n-step buffer from n_steps again (load_replay_buffer
+    # then brings back its contents); the saved class would make it warn that n_steps is ignored
+    off_policy = config.algo != "ppo"
+    custom = {"replay_buffer_class": None} if off_policy else {}
+    files = checkpoint["files"]
+    try:
+        model = algorithm(config).load(io.BytesIO(files["model.zip"]), env=venv, device="cpu", custom_objects=custom)
+        if off_policy and "replay.pkl" in files:  # none in ES's phase
+            model.load_replay_buffer(io.BytesIO(files["replay.pkl"]))
+    except Exception as error:  # only a trusted file gets here: SB3 raises many kinds for one it cannot read
+        raise CheckpointError(
+            f"the checkpoint in {str(checkpoint['folder'])!r} cannot be loaded ({type(error).__name__}: {error}); "
+            "delete the run folder, or start a new run with another --out"
+        ) from None
+    if config.algo == "dqn":
+        model.exploration_schedule = EpisodeEpsilon(config.eps_start, config.eps_min, config.eps_decay)
+    return model
 
 
 def _versions() -> dict:
