@@ -654,6 +654,15 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a disk full, a folder removed under a run: one line, not a traceback
         print(f"mjcyl {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
+    except MemoryError:
+        print(f"mjcyl {args.command}: error: out of memory (a value too large for this machine?)", file=sys.stderr)
+        return 2
+    except Exception as exc:  # what no check foresaw: still one line; MJCYL_DEBUG=1 shows where it came from
+        if os.environ.get("MJCYL_DEBUG"):
+            raise
+        where = "unforeseen; MJCYL_DEBUG=1 shows the traceback"
+        print(f"mjcyl {args.command}: error: {type(exc).__name__}: {exc} ({where})", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

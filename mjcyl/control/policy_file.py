@@ -19,9 +19,11 @@ message naming `--trust-policy`, which loads it with SB3 for a user who trusts i
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +31,12 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-MAX_MEMBER_BYTES = 256 * 2**20  # a policy here is ~1 MB; refuse members that would not fit in memory
+# A shipped policy is at most ~3 MB inflated (TD3's actor, critics and their targets); these bounds are
+# ten times what any policy here has, and keep a hostile file's reading under ~300 MB of memory.
+MAX_MEMBER_BYTES = 32 * 2**20  # what one member may inflate to (read in chunks: a zip's sizes can lie)
+MAX_LAYERS = 16  # hidden layers in one network
+MAX_WIDTH = 4096  # units in one hidden layer
+MAX_CRITICS = 10  # SAC's and TD3's Q-networks (2 by default)
 ACTIVATIONS = {
     f"<class 'torch.nn.modules.activation.{name}'>": getattr(torch.nn, name)
     for name in ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid")
@@ -100,10 +107,13 @@ def read_spec(path: str | Path) -> PolicyFile:
 
 
 def read_policy(path: str | Path) -> SafePolicy:
-    """The policy in the SB3 zip at `path`, read as plain data only (see the module's doc)."""
+    """The policy in the SB3 zip at `path`, read as plain data only (see the module's doc), in bounded
+    memory: every member is read up to a bound, and the network is built only once the file is seen
+    to hold as many weights as it has."""
     path = Path(path)
     name = repr(str(path))
     spec, weights = _read(path)
+    _check_weight_records(weights, name)
     try:
         state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
     except Exception as error:  # weights_only refuses anything but tensors (pickle.UnpicklingError, ...)
@@ -111,25 +121,77 @@ def read_policy(path: str | Path) -> SafePolicy:
         raise UnsafePolicyError(f"{name}: policy.pth holds more than plain weights ({reason}); {TRUST_HINT}") from None
     if not (isinstance(state, dict) and all(isinstance(v, torch.Tensor) for v in state.values())):
         raise UnsafePolicyError(f"{name}: policy.pth is not a table of weights; {TRUST_HINT}")
+    held = sum(value.numel() for value in (_online(state) if spec.algo == "dqn" else state).values())
+    needed = parameter_count(spec)
+    if needed > held:  # checked before building: the file's bytes bound the network's
+        raise ValueError(f"{name}: its weights do not fit the network it describes ({held:,} numbers for {needed:,})")
+    if not all(torch.isfinite(value).all() for value in state.values() if value.is_floating_point()):
+        raise ValueError(f"{name}: its weights hold NaN or infinite values; it is no policy to play")
     build = build_q_network if spec.algo == "dqn" else build_policy
     return SafePolicy(build(spec, state, path), spec)
+
+
+def parameter_count(spec: PolicyFile) -> int:
+    """How many numbers the network the spec describes has, at least (the networks SB3 builds for it:
+    the Q-network; an actor and its critics, with TD3's and SAC's target critics and TD3's target
+    actor; PPO's actor and value heads), counted from the widths without building anything."""
+    features = spec.observation_dim
+    if spec.features == "task_scaling":
+        features = (2 if spec.features_kwargs.get("brake") is None else 4) + int(spec.features_kwargs.get("extra", 0))
+
+    def mlp(inputs: int, widths: list[int] | tuple[int, ...], outputs: int) -> int:
+        sizes = [inputs, *widths, *([outputs] if outputs else [])]
+        return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
+
+    arch = spec.net_arch
+    if spec.algo == "dqn":
+        return mlp(features, arch, spec.n_actions)
+    pi, other = (arch, arch) if isinstance(arch, tuple) else (arch["pi"], arch["qf" if "qf" in arch else "vf"])
+    last_pi = pi[-1] if pi else features
+    if spec.algo == "ppo":
+        last_vf = other[-1] if other else features
+        return mlp(features, pi, 0) + mlp(features, other, 0) + (last_pi + 1) + (last_vf + 1) + 1
+    critics = 2 * spec.plain.get("n_critics", 2) * mlp(features + 1, other, 1)  # with their targets
+    actor = mlp(features, pi, 1) * 2 if spec.algo == "td3" else mlp(features, pi, 0) + 2 * (last_pi + 1)
+    return actor + critics
+
+
+def _check_weight_records(weights: bytes, name: str) -> None:
+    """policy.pth must be torch's zip format with stored records: torch.load would inflate a compressed
+    record to whatever size it declares, and a legacy file declares its storages' sizes in a pickle."""
+    try:
+        records = zipfile.ZipFile(io.BytesIO(weights)).infolist()
+    except (zipfile.BadZipFile, ValueError, OSError):
+        raise UnsafePolicyError(f"{name}: policy.pth is not in torch's zip format; {TRUST_HINT}") from None
+    stored = all(r.compress_type == zipfile.ZIP_STORED and r.file_size == r.compress_size for r in records)
+    if not stored or sum(r.file_size for r in records) > len(weights):
+        raise UnsafePolicyError(f"{name}: policy.pth holds compressed or oversized records (torch writes neither)")
+
+
+def _online(weights: dict) -> dict:
+    """A DQN's online Q-network weights (q_net.*, without the prefix): what it plays."""
+    return {key.removeprefix("q_net."): value for key, value in weights.items() if key.startswith("q_net.")}
 
 
 def _read(path: Path, weights: bool = True) -> tuple[PolicyFile, bytes | None]:
     name = repr(str(path))
     try:
         archive = zipfile.ZipFile(path)
-    except zipfile.BadZipFile:
+    except (zipfile.BadZipFile, ValueError, EOFError):
         raise ValueError(f"{name} is not a stable-baselines3 policy (not a zip file)") from None
     with archive:
         try:
             data = json.loads(_member(archive, "data", name))
-        except (json.JSONDecodeError, UnicodeDecodeError):
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
             raise ValueError(f"{name} is not a stable-baselines3 policy (its `data` is not JSON)") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{name} is not a stable-baselines3 policy (its `data` is not a JSON object)")
         try:
             spec = policy_spec(data)
         except UnsafePolicyError as error:
             raise UnsafePolicyError(f"{name}: {error}") from None
+        except (AttributeError, TypeError, KeyError, ValueError, IndexError):  # fields of other types than SB3 writes
+            raise UnsafePolicyError(f"{name}: its `data` has fields of the wrong type; {TRUST_HINT}") from None
         return spec, _member(archive, "policy.pth", name) if weights else None
 
 
@@ -148,7 +210,9 @@ def policy_spec(data: dict) -> PolicyFile:
     if algo is None:
         raise UnsafePolicyError(f"a {known[0].upper()} policy class other than MlpPolicy; {TRUST_HINT}")
     observation, action = data.get("observation_space") or {}, data.get("action_space") or {}
-    if observation.get(":type:") != "<class 'gymnasium.spaces.box.Box'>" or len(observation.get("_shape", [])) != 1:
+    shape = observation.get("_shape")
+    flat = isinstance(shape, list) and len(shape) == 1 and isinstance(shape[0], int) and 0 < shape[0] <= MAX_WIDTH
+    if observation.get(":type:") != "<class 'gymnasium.spaces.box.Box'>" or not flat:
         raise UnsafePolicyError(f"the observation space is not a flat Box ({_brief(observation)}); {TRUST_HINT}")
     if algo == "dqn" and action.get(":type:") != "<class 'gymnasium.spaces.discrete.Discrete'>":
         raise UnsafePolicyError(f"the action space is not Discrete ({_brief(action)}); {TRUST_HINT}")
@@ -164,9 +228,19 @@ def policy_spec(data: dict) -> PolicyFile:
     net_arch = kwargs.get("net_arch", {"sac": [256, 256], "td3": [400, 300]}.get(algo, [64, 64]))  # SB3 defaults
     parts = net_arch.values() if isinstance(net_arch, dict) and algo != "dqn" else [net_arch]
     heads = {"sac": {"pi", "qf"}, "td3": {"pi", "qf"}, "ppo": {"pi", "vf"}}.get(algo, set())
-    widths = all(isinstance(p, list) and all(isinstance(n, int) and 0 < n <= 65536 for n in p) for p in parts)
+    widths = all(isinstance(p, list) and all(isinstance(n, int) and not isinstance(n, bool) for n in p) for p in parts)
     if not widths or (isinstance(net_arch, dict) and set(net_arch) != heads):
-        raise UnsafePolicyError(f"net_arch {net_arch!r} is not a list of layer widths; {TRUST_HINT}")
+        raise UnsafePolicyError(f"net_arch {_brief(net_arch)} is not a list of layer widths; {TRUST_HINT}")
+    if not all(len(p) <= MAX_LAYERS and all(0 < n <= MAX_WIDTH for n in p) for p in parts):
+        raise UnsafePolicyError(
+            f"net_arch {_brief(net_arch)} is beyond what is read here (at most {MAX_LAYERS} layers of "
+            f"{MAX_WIDTH} units); {TRUST_HINT}"
+        )
+    critics = plain.get("n_critics", 2)
+    if not (isinstance(critics, int) and 0 < critics <= MAX_CRITICS):
+        raise UnsafePolicyError(f"n_critics {critics!r} is not 1 to {MAX_CRITICS}; {TRUST_HINT}")
+    if algo == "ppo" and not {"n_epochs", "clip_range"} <= set(data):  # A2C's files share PPO's policy class
+        raise UnsafePolicyError(f"an actor-critic policy of another algorithm than PPO (A2C?); {TRUST_HINT}")
     activation = ACTIVATIONS.get(kwargs.get("activation_fn", "<class 'torch.nn.modules.activation.ReLU'>"))
     if activation is None:
         raise UnsafePolicyError(f"activation {kwargs.get('activation_fn')!r} is not one of {_names()}; {TRUST_HINT}")
@@ -178,6 +252,10 @@ def policy_spec(data: dict) -> PolicyFile:
         ok = set(features_kwargs) <= numbers and {"theta_ref", "span", "omega_scale"} <= set(features_kwargs)
         if not ok or not all(v is None or _finite(v) for v in features_kwargs.values()):
             raise UnsafePolicyError(f"TaskScaling's arguments {features_kwargs!r} are not numbers; {TRUST_HINT}")
+        scales = [features_kwargs["span"], features_kwargs["omega_scale"], features_kwargs.get("brake", 1.0)]
+        if not all(v is None or v != 0 for v in scales[:1]) or not all(v is None or v > 0 for v in scales[1:]):
+            # a zero span divides every error by zero: the network then sees inf and plays one action
+            raise UnsafePolicyError(f"TaskScaling's scales {features_kwargs!r} are zero or negative; no policy")
         extra = features_kwargs.get("extra", 0)
         if not (isinstance(extra, int) and 0 <= extra <= 1 and int(observation["_shape"][0]) == 3 + extra):
             raise UnsafePolicyError(f"TaskScaling's extra inputs {extra!r} do not fit the observation; {TRUST_HINT}")
@@ -199,8 +277,9 @@ def policy_spec(data: dict) -> PolicyFile:
     )
 
 
-def build_q_network(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Module:
-    """SB3's QNetwork of that shape with the file's online-network weights, for inference."""
+def build_q_network(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn.Module:
+    """SB3's QNetwork of that shape with the file's online-network weights, for inference (without
+    `weights`, as initialized)."""
     from stable_baselines3.common.torch_layers import FlattenExtractor
     from stable_baselines3.dqn.policies import QNetwork
 
@@ -219,9 +298,10 @@ def build_q_network(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Mod
         net_arch=list(spec.net_arch),
         activation_fn=spec.activation,
     )
-    online = {key.removeprefix("q_net."): value for key, value in weights.items() if key.startswith("q_net.")}
+    if weights is None:
+        return q_net
     try:
-        q_net.load_state_dict(online, strict=True)
+        q_net.load_state_dict(_online(weights), strict=True)
     except RuntimeError as error:
         raise ValueError(f"{str(path)!r}: its weights do not fit the network it describes ({error})") from None
     q_net.eval()
@@ -229,8 +309,9 @@ def build_q_network(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Mod
     return q_net
 
 
-def build_policy(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Module:
-    """SB3's SAC, TD3 or PPO policy of that shape with the file's weights, for inference."""
+def build_policy(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn.Module:
+    """SB3's SAC, TD3 or PPO policy of that shape with the file's weights, for inference (without
+    `weights`, as initialized)."""
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
@@ -248,6 +329,8 @@ def build_policy(spec: PolicyFile, weights: dict, path: Path) -> torch.nn.Module
     policy = cls(
         space, actions, lambda _: 0.0, net_arch=net_arch, activation_fn=spec.activation, **extractor, **spec.plain
     )
+    if weights is None:
+        return policy
     try:
         policy.load_state_dict(weights, strict=True)
     except RuntimeError as error:
@@ -264,13 +347,26 @@ def _unit_box(space: dict) -> bool:
 
 
 def _member(archive: zipfile.ZipFile, member: str, name: str) -> bytes:
+    """The member's bytes, inflated in chunks up to MAX_MEMBER_BYTES (a zip's declared sizes can lie)."""
     try:
         info = archive.getinfo(member)
     except KeyError:
         raise ValueError(f"{name} is not a stable-baselines3 policy (no {member!r} in the zip)") from None
+    limit = f"{name}: its {member!r} is over {MAX_MEMBER_BYTES // 2**20} MB inflated, more than a policy can be"
     if info.file_size > MAX_MEMBER_BYTES:
-        raise ValueError(f"{name}: its {member!r} is {info.file_size / 2**20:.0f} MB, more than a policy can be")
-    return archive.read(member)
+        raise ValueError(limit)
+    chunks, size = [], 0
+    try:
+        with archive.open(info) as f:
+            while chunk := f.read(2**20):
+                size += len(chunk)
+                if size > MAX_MEMBER_BYTES:
+                    raise ValueError(limit)
+                chunks.append(chunk)
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError, RuntimeError) as error:
+        # a damaged member (CRC, inflation), or a compression or encryption zipfile cannot read
+        raise ValueError(f"{name}: its {member!r} cannot be read ({type(error).__name__}: {error})") from None
+    return b"".join(chunks)
 
 
 def _int(text) -> int:

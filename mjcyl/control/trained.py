@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from mjcyl.control.dp import ACTIONS
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy, read_spec
 
 ALGORITHMS = ("dqn", "sac", "td3", "ppo")
@@ -69,7 +70,16 @@ class _Trained:
     def __init__(self, model, network: torch.nn.Module, theta_ref: float, path: Path | None) -> None:
         self.model, self.theta_ref, self.path = model, float(theta_ref), path
         self.meta = getattr(model, "mjcyl", None) or {}
-        self.previous_action = int(network.observation_space.shape[0]) == 4
+        inputs = network.observation_space.shape
+        name = repr(str(path)) if path is not None else "the policy"
+        if inputs not in ((3,), (4,)):  # a policy of another env (CartPole's has 4 inputs and 2 actions)
+            raise ValueError(f"{name} observes {inputs}; this env gives (θ, ω, θ_ref), and the last action with 4")
+        actions = network.action_space
+        if hasattr(actions, "n") and int(actions.n) != len(ACTIONS):
+            raise ValueError(f"{name} has {actions.n} actions; this env has {len(ACTIONS)} (−τ_max, 0, +τ_max)")
+        if not hasattr(actions, "n") and actions.shape != (1,):
+            raise ValueError(f"{name} acts on {actions.shape}; this env takes one torque")
+        self.previous_action = inputs == (4,)
         self.reset()
 
     def reset(self) -> None:
