@@ -19,6 +19,47 @@ import numpy as np
 ArrayLike = float | np.ndarray
 
 
+@dataclass(frozen=True)
+class Bound:
+    """A physical value's range, low ≤ value ≤ high in `unit` (high may be inf: no upper end), and why
+    it ends there, which its error says in one line with the value. `off`: 0 is allowed too (the term
+    switched off)."""
+
+    low: float
+    high: float
+    unit: str
+    why: str
+    off: bool = False
+
+    def check(self, name: str, value: object) -> float:
+        """`value` as a float, or a ValueError naming `name`, the value, the range and its reason."""
+        real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+        if not (real and math.isfinite(value) and (self.low <= value <= self.high or (self.off and value == 0))):
+            raise ValueError(self.message(name, value))
+        return float(value)
+
+    def message(self, name: str, value: object) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        sign = " in" if self.low < 0 else " >= 0" if self.low == 0 or self.off else " > 0"  # what its physics asks
+        if self.high == math.inf:
+            span = f"at least {self.low:g}"
+        else:
+            span = f"at most {self.high:g}" if self.low == 0 else f"from {self.low:g} to {self.high:g}"
+        span = f"0 or {span}" if self.off else span
+        return f"{name} must be a finite number{sign}{unit}: {span}{unit} ({self.why}), got {value!r}"
+
+
+# The cylinder's ranges: generous for this field (the paper's is m 20 g, a 34 mm, b 26 mm), and far
+# from where the terms' products (m a² b² (a² − b²) in τ_f) leave a double's range.
+MASS = Bound(1e-6, 10.0, "kg", "a 1 mg micro-robot to a 10 kg bench rig")
+LENGTH = Bound(1e-4, 1.0, "m", "a semi-axis of 0.1 mm, a micro-robot, to 1 m, a bench rig")
+GRAVITY = Bound(0.0, 100.0, "m/s^2", "from free fall to ten Earth gravities: a centrifuge; Jupiter's is 24.8")
+# h(θ) turns from b to a within about b/a rad, which the 1 ms physics step must follow at the speeds a
+# control step of full torque may give (≤ 100 rad/s, analytic.plant: 0.1 rad a step); and ∫h's series
+# needs ~200 terms at 10:1. Flatter is a plate, not a rolling cylinder.
+MAX_ASPECT = 10.0
+
+
 def _trig(theta: ArrayLike):
     """math for scalars (about 10x faster than numpy on a float), numpy for arrays."""
     return math if isinstance(theta, float | int) else np
@@ -40,18 +81,16 @@ class EllipticCylinder:
     _k: tuple = field(init=False, repr=False, compare=False)  # constants of the right-hand side
 
     def __post_init__(self) -> None:
-        for name in ("mass", "a", "b", "g"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float | np.floating) and math.isfinite(value)):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
-        if self.mass <= 0:
-            raise ValueError(f"mass must be > 0 kg, got {self.mass}")
-        if self.b <= 0:
-            raise ValueError(f"b (semi-minor axis) must be > 0 m, got {self.b}")
-        if self.a < self.b:
-            raise ValueError(f"a (semi-major axis) must be >= b, got a={self.a} < b={self.b}")
-        if self.g < 0:
-            raise ValueError(f"g must be >= 0 m/s^2, got {self.g}")
+        for name, bound in (("mass", MASS), ("a", LENGTH), ("b", LENGTH), ("g", GRAVITY)):
+            object.__setattr__(self, name, bound.check(name, getattr(self, name)))
+        a, b = self.a, self.b
+        if a < b:
+            raise ValueError(f"a (semi-major axis) must be >= b (θ = 0 rests on the minor axis), got a={a} < b={b}")
+        if a > MAX_ASPECT * b * (1.0 + 1e-12):  # a = 10 b as typed, whatever its rounding
+            raise ValueError(
+                f"a/b must be at most {MAX_ASPECT:g} (a flatter ellipse is a plate, whose shape 1 ms steps do not "
+                f"follow), got a/b = {a / b:.4g} (a={a}, b={b})"
+            )
         object.__setattr__(self, "_fourier", self._height_fourier_coefficients())
         a2, b2, m = self.a**2, self.b**2, self.mass
         k = (a2, b2, m * a2, m * b2, m * self.g * (a2 - b2), m * a2 * b2 * (a2 - b2), self.inertia_center)

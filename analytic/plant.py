@@ -35,10 +35,43 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analytic.cylinder import ArrayLike, EllipticCylinder
+from analytic.cylinder import ArrayLike, Bound, EllipticCylinder
 
 ACTUATIONS = ("torque", "field")
 CONTACTS = ("rolling", "slipping", "airborne")
+
+# The steps the plant is simulated at: mjcyl.timing's CONTROL_DT and its analytic substep (MuJoCo's
+# 0.1 ms is finer), repeated here because analytic imports nothing of mjcyl; a test holds them equal.
+CONTROL_PERIOD = 0.01  # s
+PHYSICS_STEP = 0.001  # s
+# Full torque from rest turns the cylinder at most this far in one control period (the paper's: 2.2 mrad):
+# beyond, one held action sweeps a good part of a half-turn and 10 ms sampling controls nothing; it also
+# keeps the speed one step gives at 100 rad/s, 0.1 rad a physics step. So τ_max / J(0) ≤ 1e4 rad/s².
+MAX_TURN_PER_STEP = 0.5  # rad
+# The fastest rate of the plant's linear dynamics (the rocking about the minor axis, viscous damping)
+# that 1 ms RK4 steps resolve: at ω h = 0.25 a step loses 1.7e-6 of an oscillation's amplitude, 3.4 %
+# over a 20 s episode (the paper's cylinder rocks at 12.6 rad/s: 3e-14 a step). A 0.1 mm cylinder of the
+# paper's shape rocks at 204 rad/s; a/b = 10 needs b ≥ 0.6 mm.
+MAX_RATE = 250.0  # 1/s
+# An actuator that takes longer than a second (100 control steps) to answer its command, by lag or
+# slew limit, is not one that controls a swing-up of 0.7 s.
+MAX_RESPONSE = 1.0  # s
+
+TAU_MAX = Bound(1e-12, 10.0, "N m", "1 pN m, a magnetic micro-robot's torque, to 10 N m, a bench rig's motor")
+FRICTION = Bound(
+    1e-3,
+    2.0,
+    "",
+    "a Coulomb coefficient: below ice on ice, 0.02, to above rubber on dry concrete, 1; "
+    "beyond 2 MuJoCo's pyramidal cone turns soft, 1e-6 m deep at 5",
+)
+LAG = Bound(0.0, MAX_RESPONSE, "s", "a coil's L/R is micro- to tens of milliseconds; a second is 100 control steps")
+MAGNET_ANGLE = Bound(
+    -2 * math.pi,
+    2 * math.pi,
+    "rad",
+    "an angle on the cylinder, within a turn either way; beyond, sin(θ + φ_m) loses θ's precision",
+)
 
 
 @dataclass(frozen=True)
@@ -48,7 +81,9 @@ class Plant:
     viscous c [N m s/rad], rolling_resistance μ_r [m], friction μ (plane–cylinder Coulomb friction),
     actuator_lag T [s], the torque's slew limit tau_rate_max r [N m/s] (0: none), actuation
     ("torque" | "field") and magnet_angle φ_m [rad] (field only). The defaults are the paper's
-    ideal plant."""
+    ideal plant. Each value has a physical range (the Bounds above and in analytic.cylinder, some
+    derived from the cylinder so that the steps it is simulated at resolve its motion); an error
+    names the value, its range and why."""
 
     mass: float = 0.020
     a: float = 0.034
@@ -69,36 +104,73 @@ class Plant:
     _rolling: bool = field(init=False, repr=False, compare=False)  # some rolling_resistance > 0
 
     def __post_init__(self) -> None:
-        ranges = {  # name: (lowest, whether the lowest is allowed, what it is)
-            "mass": (0.0, False, "kg"),
-            "a": (0.0, False, "m"),
-            "b": (0.0, False, "m"),
-            "tau_max": (0.0, False, "N m"),
-            "viscous": (0.0, True, "N m s/rad"),
-            "rolling_resistance": (0.0, True, "m"),
-            "friction": (0.0, False, "(Coulomb coefficient)"),
-            "actuator_lag": (0.0, True, "s"),
-            "tau_rate_max": (0.0, True, "N m/s (0: no slew limit)"),
-            "g": (0.0, True, "m/s^2"),
-        }
-        for name, (low, closed, unit) in ranges.items():
-            value = getattr(self, name)
-            ok = isinstance(value, int | float | np.floating) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or value < low or (value == low and not closed):
-                bound = ">=" if closed else ">"
-                raise ValueError(f"{name} must be a finite number {bound} {low:g} {unit}, got {value!r}")
-            object.__setattr__(self, name, float(value))
+        cylinder = EllipticCylinder(self.mass, self.a, self.b, self.g)  # checks its own four values
+        for name in ("mass", "a", "b", "g"):
+            object.__setattr__(self, name, getattr(cylinder, name))
+        object.__setattr__(self, "cylinder", cylinder)
+        for name, bound in (("tau_max", TAU_MAX), ("friction", FRICTION), ("actuator_lag", LAG)):
+            object.__setattr__(self, name, bound.check(name, getattr(self, name)))
         if self.actuation not in ACTUATIONS:
             raise ValueError(f"unknown actuation {self.actuation!r}; valid: {list(ACTUATIONS)}")
-        if not (isinstance(self.magnet_angle, int | float | np.floating) and math.isfinite(self.magnet_angle)):
-            raise ValueError(f"magnet_angle must be a finite number of rad, got {self.magnet_angle!r}")
+        object.__setattr__(self, "magnet_angle", MAGNET_ANGLE.check("magnet_angle", self.magnet_angle))
         if self.actuation == "torque" and self.magnet_angle != 0.0:
             raise ValueError("magnet_angle is for actuation='field'; a torque source has no magnet")
+        for name, bound in self._derived_bounds().items():
+            object.__setattr__(self, name, bound.check(name, getattr(self, name)))
         if self.tau_rate_max and (self.actuation != "torque" or self.actuator_lag):
             raise ValueError("tau_rate_max limits a torque source without actuator_lag (one actuator model at a time)")
-        object.__setattr__(self, "magnet_angle", float(self.magnet_angle))
-        object.__setattr__(self, "cylinder", EllipticCylinder(self.mass, self.a, self.b, self.g))
+        self._check_rocking()
         self._flag()
+
+    def _derived_bounds(self) -> dict[str, Bound]:
+        """The ranges that follow from the cylinder: what its lightest inertia J(0) = I + m b² lets the
+        torque and damping do within the steps it is simulated at, and its size the rolling couple's arm."""
+        inertia = self.cylinder.inertia(0.0)
+        here = f"this cylinder's J(0) is {inertia:.3g} kg m^2"
+        alpha = 2.0 * MAX_TURN_PER_STEP / CONTROL_PERIOD**2
+        return {
+            "tau_max": Bound(
+                TAU_MAX.low,
+                min(TAU_MAX.high, alpha * inertia),
+                "N m",
+                f"{TAU_MAX.why}; and full torque turning it at most {MAX_TURN_PER_STEP:g} rad from rest in one "
+                f"{1e3 * CONTROL_PERIOD:g} ms control step: {here}",
+            ),
+            "viscous": Bound(
+                0.0,
+                MAX_RATE * inertia,
+                "N m s/rad",
+                f"a damping rate c/J of at most {MAX_RATE:g}/s, which {1e3 * PHYSICS_STEP:g} ms physics steps "
+                f"resolve: {here}",
+            ),
+            "rolling_resistance": Bound(
+                0.0,
+                0.3 * self.b,
+                "m",
+                "0.3 b: a rolling coefficient mu_r/b of 0.3 is a tyre in sand, and the "
+                "couple's arm must lie within the contact",
+            ),
+            "tau_rate_max": Bound(
+                2.0 * self.tau_max / MAX_RESPONSE,
+                math.inf,
+                "N m/s",
+                f"0: none; else a full swing from -tau_max to +tau_max within {MAX_RESPONSE:g} s; any faster rate "
+                "is exact on both backends",
+                off=True,
+            ),
+        }
+
+    def _check_rocking(self) -> None:
+        """The rocking about the minor axis, sqrt(τ_p'(0) / J(0)), is the plant's fastest motion under
+        gravity (τ_p'/J peaks at θ = 0); the field's pull, sqrt(τ_max / J) ≤ 100 rad/s, is slower."""
+        a, b, g = self.a, self.b, self.g
+        rate = math.sqrt(self.mass * g * (a * a - b * b) / b / self.cylinder.inertia(0.0))
+        if rate > MAX_RATE:
+            raise ValueError(
+                f"a, b and g make the cylinder rock about its minor axis at {rate:.4g} rad/s, beyond the {MAX_RATE:g} "
+                f"rad/s that {1e3 * PHYSICS_STEP:g} ms physics steps resolve: make it larger or rounder "
+                f"(a={a}, b={b}, g={g})"
+            )
 
     def _flag(self) -> None:
         lagged, rolling = bool(np.any(self.actuator_lag > 0.0)), bool(np.any(self.rolling_resistance > 0.0))

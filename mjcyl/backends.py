@@ -180,4 +180,4 @@ class MujocoBackend:
 
     def diverged(self) -> bool:
         values = (self.theta, self.omega, self.x, self.z)
-        return self.physics.bad_qacc() or not all(math.isfinite(v) for v in values)
+        return self.physics.bad_state() or not all(math.isfinite(v) for v in values)

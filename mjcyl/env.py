@@ -9,12 +9,17 @@ import gymnasium as gym
 import numpy as np
 
 from analytic import Plant
+from analytic.cylinder import Bound
 from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 OMEGA_LIMIT = 1e3  # rad/s: far beyond anything ±1e-3 N m can reach here; past it we call the state diverged
+# Starts and targets. θ is unwrapped and observed as float32, whose spacing at 16 turns (7.6e-6 rad) is still
+# fine beside the 1 mrad hold band; a start past OMEGA_LIMIT would be one the env calls diverged.
+ANGLE = Bound(-32 * math.pi, 32 * math.pi, "rad", "16 turns either way, which a float32 observation still resolves")
+SPEED = Bound(-OMEGA_LIMIT, OMEGA_LIMIT, "rad/s", "past it the env calls the state diverged")
 BACKENDS = ("mujoco", "analytic")
 ACTION_TYPES = ("discrete", "continuous")
 
@@ -55,7 +60,8 @@ class EllipticCylinderEnv(gym.Env):
 
     ## Starting State
     The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
-    `reset(options={"theta0": ..., "omega0": ...})`. Deterministic: the seed does not move it.
+    `reset(options={"theta0": ..., "omega0": ...})` (|θ0| ≤ 32π rad, |θ̇0| ≤ 1000 rad/s). Deterministic:
+    the seed does not move it.
     `reset(options={"parameters": {"mass": ..., "viscous": ..., ...}})` runs the episode on the
     env's plant with those values replaced (any of the plant's but `actuation`; a reset without
     them goes back to the env's plant). The action space stays the env's: a continuous torque is
@@ -63,8 +69,8 @@ class EllipticCylinderEnv(gym.Env):
     model then (about 3 ms: `python scripts/bench_env.py`), the analytic backend just swaps the plant.
 
     ## Episode End
-    Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state, or
-    |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
+    Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state or
+    observation, or |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
     The analytic backend describes rolling only: when the normal force would be negative
     ("airborne") or the friction force beyond μ N ("slipping") at the end of a step, it truncates
     with that in `info["contact"]` (reset before stepping on); MuJoCo simulates on and says the same.
@@ -85,7 +91,7 @@ class EllipticCylinderEnv(gym.Env):
     (m), friction (μ), actuator_lag (s), tau_rate_max (N m/s: the torque's slew limit, 0 none),
     actuation ("torque" | "field"), magnet_angle (rad); reward
     ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
-    "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad; override
+    "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override
     the task's), episode_steps (2048), width and height (pixels of the picture, 640 x 480).
     """
 
@@ -118,8 +124,8 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None, 'rgb_array']")
         if not (isinstance(episode_steps, int) and episode_steps > 0):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
-        self.theta0 = _finite("theta0", spec.theta0 if theta0 is None else theta0)
-        self.theta_ref = _finite("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
+        self.theta0 = ANGLE.check("theta0", spec.theta0 if theta0 is None else theta0)
+        self.theta_ref = ANGLE.check("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
         if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
             raise ValueError(f"reward {reward!r} divides by theta_ref - theta0: they must differ")
 
@@ -157,8 +163,8 @@ class EllipticCylinderEnv(gym.Env):
         unknown = set(options) - {"theta0", "omega0", "parameters"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; valid: ['omega0', 'parameters', 'theta0']")
-        theta = _finite("theta0", options.get("theta0", self.theta0))
-        omega = _finite("omega0", options.get("omega0", 0.0))
+        theta = ANGLE.check("theta0", options.get("theta0", self.theta0))
+        omega = SPEED.check("omega0", options.get("omega0", 0.0))
         self._set_plant(self._episode_plant(options.get("parameters") or {}))
         self.backend.reset(theta, omega)
         self._tau = 0.0
@@ -178,12 +184,13 @@ class EllipticCylinderEnv(gym.Env):
         self._tau = tau
         self._steps += 1
         truncated = self._steps >= self.episode_steps
-        if self.backend.diverged():
+        observation = self._observation()
+        if self.backend.diverged() or not np.isfinite(observation).all():  # float32 overflows before float64
             self._diverged = True
             info = self._info(tau)
             info["diverged"] = True
             return self._obs.copy(), 0.0, False, True, info
-        self._obs = self._observation()
+        self._obs = observation
         theta, omega = self.backend.theta, self.backend.omega
         reward, terms = self._reward(theta, omega, tau, self.theta_ref, self.theta0)
         if abs(omega) > OMEGA_LIMIT:
@@ -284,9 +291,3 @@ def make_plant(plant: Plant | None = None, **parameters) -> Plant:
         raise TypeError(f"unknown arguments {sorted(unknown)}; the plant's values are {list(Plant.names())}")
     plant = plant or Plant()
     return plant.replace(**parameters) if parameters else plant
-
-
-def _finite(name: str, value) -> float:
-    if not isinstance(value, int | float | np.number) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number (rad or rad/s), got {value!r}")
-    return float(value)

@@ -245,9 +245,18 @@ class Physics:
         d = self.data
         return max([0.0] + [-d.contact[i].dist for i in range(d.ncon)])
 
-    def bad_qacc(self) -> bool:
-        """MuJoCo met a non-finite acceleration (it then resets mjData itself)."""
-        return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+    def bad_state(self) -> bool:
+        """MuJoCo met a position, speed or acceleration it cannot step on (non-finite, or past its 1e10
+        limit): it then resets mjData to rest itself, so the episode would go on from a state it never had."""
+        warnings = self.data.warning
+        return any(
+            warnings[w].number > 0
+            for w in (
+                mujoco.mjtWarning.mjWARN_BADQPOS,
+                mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQACC,
+            )
+        )
 
     def set_state(self, theta: float, omega: float, x: float, z: float, vx: float, vz: float) -> None:
         mujoco.mj_resetData(self.model, self.data)

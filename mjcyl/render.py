@@ -20,8 +20,9 @@ import mujoco
 import numpy as np
 
 from analytic import EllipticCylinder, Plant
+from analytic.cylinder import Bound
 from mjcyl import gl
-from mjcyl.files import output_file
+from mjcyl.files import output_file, replacing
 from mjcyl.model import Physics, load_model
 from mjcyl.timing import CONTROL_DT
 from mjcyl.trajectory import Trajectory
@@ -31,6 +32,9 @@ FPS = 30
 TARGET_RGBA = (0.98, 0.78, 0.1, 0.35)  # the stripe's color, faint
 SHADOW_RGBA = (0.0, 0.0, 0.0, 0.25)
 BAR_WIDTH, BAR_HEIGHT = 0.3, 0.025  # torque bar, as fractions of the frame
+MAX_SIZE = 4096  # pixels a side: 4K video (3840 x 2160) fits; H.264 level 5.2, what most players decode, ends there
+FRAME_RATE = Bound(1.0, 240.0, "frames/s", "a slideshow to a 240 Hz display; past 100 they interpolate the 10 ms steps")
+MIN_SLOW_MOTION = 0.01  # 100 x slower than real time: the 0.7 s swing-up alone is 70 s of video
 
 
 class Renderer:
@@ -44,8 +48,11 @@ class Renderer:
         width: int = WIDTH,
         height: int = HEIGHT,
     ) -> None:
-        if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
-            raise ValueError(f"width and height must be ints >= 16 pixels, got {width!r} x {height!r}")
+        if not all(isinstance(n, int) and not isinstance(n, bool) and 16 <= n <= MAX_SIZE for n in (width, height)):
+            raise ValueError(
+                f"width and height must be ints from 16 to {MAX_SIZE} pixels (4K video fits; H.264 level 5.2, what "
+                f"most players decode, ends there), got {width!r} x {height!r}"
+            )
         if width % 2 or height % 2:
             raise ValueError(f"width and height must be even (H.264 video), got {width} x {height}")
         gl.check()
@@ -223,15 +230,18 @@ def render_video(
     slow_motion: float | None = None,
 ) -> dict:
     """Render a trajectory to an MP4: `seconds` (default Trajectory.manoeuvre_end()) in real time,
-    then, with `slow_motion` = s in (0, 1), the manoeuvre again at s times real time. The path is
+    then, with `slow_motion` = s in [0.01, 1), the manoeuvre again at s times real time. The path is
     checked (and its missing folders made) before any frame is drawn. Returns what was written:
     path, frames, seconds (of video), fps, width, height, render_fps, slow_motion."""
-    if not (math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be > 0, got {fps!r}")
+    fps = FRAME_RATE.check("fps", fps)
+    # seconds has no upper end: the video stops with the trajectory
     if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be > 0, got {seconds!r}")
-    if slow_motion is not None and not (math.isfinite(slow_motion) and 0 < slow_motion < 1):
-        raise ValueError(f"slow_motion must be between 0 and 1 (a fraction of real time), got {slow_motion!r}")
+    if slow_motion is not None and not (math.isfinite(slow_motion) and MIN_SLOW_MOTION <= slow_motion < 1):
+        raise ValueError(
+            f"slow_motion must be between 0 and 1 (a fraction of real time), at least {MIN_SLOW_MOTION:g} (100 x "
+            f"slower makes the 0.7 s swing-up 70 s of video), got {slow_motion!r}"
+        )
     path, _ = output_file(path, ".mp4")
     seconds = traj.manoeuvre_end() if seconds is None else seconds
     total = len(frame_times(traj, fps, seconds, slow_motion))
@@ -265,18 +275,26 @@ def _rotation_y(angle: float) -> np.ndarray:
 
 
 def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS) -> int:
-    """Encode frames as H.264 MP4 (imageio-ffmpeg's bundled ffmpeg); returns the frame count.
+    """Encode frames as H.264 MP4 (imageio-ffmpeg's bundled ffmpeg); returns the frame count. The
+    video is written beside `path` and renamed onto it when whole: a failed encode leaves neither half
+    a video under the name nor harms the one there before.
 
     A thread feeds ffmpeg while the caller renders the next frames: a frame is far larger than the
     pipe's buffer, so feeding it from the rendering thread would leave one core idle at a time."""
-    import imageio_ffmpeg
-
     path, _ = output_file(path)
     frames = iter(frames)
     first = next(frames, None)
     if first is None:
         raise ValueError("no frames to write")
-    height, width = first.shape[:2]
+    with replacing(path) as temp:
+        return _encode(temp, _chain(first, frames), first.shape[:2], fps, path)
+
+
+def _encode(path: Path, frames: Iterator[np.ndarray], size: tuple[int, int], fps: float, name: Path) -> int:
+    """Frames of `size` (height, width) into the MP4 at `path`; errors say `name`, the file meant."""
+    import imageio_ffmpeg
+
+    height, width = size
     writer = imageio_ffmpeg.write_frames(
         str(path),
         (width, height),
@@ -305,7 +323,7 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS
     feeder.start()
     count = 0
     try:
-        for frame in _chain(first, frames):
+        for frame in frames:
             if failed:
                 break
             pending.put(np.ascontiguousarray(frame))
@@ -315,7 +333,7 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS
         feeder.join()
         writer.close()
     if failed:
-        raise RuntimeError(f"writing {str(path)!r} failed: {failed[0]}") from failed[0]
+        raise RuntimeError(f"writing {str(name)!r} failed: {failed[0]}") from failed[0]
     return count
 
 

@@ -57,11 +57,19 @@ class SensorNoise(gym.Wrapper):
         return observation, info
 
 
+MAX_LATENCY = 100  # control steps: a reading 1 s old is no sensor for a swing-up of 0.7 s
+
+
 class Latency(DelayObservation):
     """The observation `steps` control steps old (10 ms each); the first is held until then."""
 
     def __init__(self, env: gym.Env, steps: int) -> None:
-        super().__init__(env, delay=steps)
+        if not (isinstance(steps, int | np.integer) and not isinstance(steps, bool) and 0 <= steps <= MAX_LATENCY):
+            raise ValueError(
+                f"latency must be an integer from 0 to {MAX_LATENCY} control steps of 10 ms (a reading a second "
+                f"old is no sensor for a swing-up of 0.7 s), got {steps!r}"
+            )
+        super().__init__(env, delay=int(steps))
         self._readings: deque = deque()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -106,8 +106,9 @@ def test_unwrapped_angle_is_not_wrapped():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_divergence_truncates_and_says_so(backend):
-    env = make(task="h2v", backend=backend, tau_max=10.0)  # absurd torque: ω passes 1000 rad/s
-    env.reset()
+    # the fastest torque the plant's ranges allow, on a start just under the limit: ω passes 1000 rad/s
+    env = make(task="h2v", backend=backend, a=0.026, friction=2.0, tau_max=0.014)
+    env.reset(options={"omega0": 990.0})
     for _ in range(20):
         obs, _reward, terminated, truncated, info = env.step(2)
         if truncated:
