@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mjcyl import rewards
+from mjcyl.files import replacing
 from mjcyl.tasks import get_task
 from mjcyl.trajectory import Trajectory
 
@@ -156,9 +157,11 @@ def _read_csv(path: Path) -> list[dict]:
 
 def _save(fig, path: Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with replacing(path) as temp:  # a failed save leaves the earlier figure, not half a PNG
+            fig.savefig(temp, dpi=120)
+    finally:
+        plt.close(fig)
     return path
 
 

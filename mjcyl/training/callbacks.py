@@ -8,6 +8,7 @@ all frequencies here are in env steps (`num_timesteps`), never in callback calls
 from __future__ import annotations
 
 import csv
+import io
 import json
 import shutil
 import time
@@ -474,8 +475,9 @@ def truncate_csv(path: Path, timesteps: int) -> None:
         rows = list(csv.reader(f))
     column = rows[0].index("timesteps")
     kept = [rows[0]] + [r for r in rows[1:] if len(r) == len(rows[0]) and int(r[column]) <= timesteps]
-    with path.open("w", newline="") as f:
-        csv.writer(f).writerows(kept)
+    text = io.StringIO(newline="")
+    csv.writer(text).writerows(kept)
+    write_atomic(path, lambda f: f.write(text.getvalue().encode()))  # a kill now keeps the whole log
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:

@@ -27,7 +27,7 @@ from analytic import Plant
 from mjcyl.control.dp import speed_scale
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
-from mjcyl.files import json_default
+from mjcyl.files import json_default, write_atomic
 from mjcyl.tasks import get_task
 from mjcyl.training import es
 from mjcyl.training.callbacks import (
@@ -298,7 +298,7 @@ def train(
     identity = checkpoint["run"] if checkpoint is not None else {"id": secrets.token_hex(8), **asked}
     run = {**identity, "timesteps": timesteps, "versions": _versions()}
     if checkpoint is None:
-        (out / "config.json").write_text(json.dumps(run, indent=1))
+        write_atomic(out / "config.json", lambda f: f.write(json.dumps(run, indent=1).encode()))
     venv = make_vec_env(config, task, backend, plant)
     if checkpoint is None:
         model = make_model(config, venv, task, plant, seed, out / "tb")
@@ -408,7 +408,7 @@ def train(
         summary["criterion"] = callbacks["evaluation"].criterion
     else:
         summary["best_mean_reward"] = log.best_reward
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
+    write_atomic(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=1, default=json_default).encode()))
     best = summary.get("best")
     log.say(
         f"stopped after {model.num_timesteps:,} env steps, {log.elapsed:.0f} s: {summary['stopped']}"
