@@ -7,10 +7,12 @@ import contextlib
 import hashlib
 import hmac
 import json
+import math
 import os
 import secrets
 import stat
 import tempfile
+import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
@@ -182,3 +184,56 @@ def signed(contents: dict[str, bytes], claims: dict, signature: object) -> bool:
     if not isinstance(signature, str) or not signature:
         return False
     return hmac.compare_digest(sign(contents, claims), signature)
+
+
+# -- reading what may come from elsewhere: caches, stored study cells ---------------------------------
+NPY_HEADER_MAX = 4096  # bytes: an .npy header as numpy writes it is 128 (a few more for many axes)
+
+
+def read_npz(path: Path, members: dict[str, tuple[tuple[int, ...], str, int]]) -> dict[str, np.ndarray]:
+    """The arrays of the .npz `path` if it holds exactly `members` (name -> (shape, dtype kind, largest
+    item size in bytes)); ValueError saying what is wrong otherwise. Each member's declared size and
+    .npy header are checked before it is read, so a huge or lying file is refused, not decompressed."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+            names = sorted(info.filename for info in infos)
+            wanted = sorted(f"{name}.npy" for name in members)
+            if names != wanted:
+                raise ValueError(f"it holds {names}, not {wanted}")
+            for info in infos:
+                _check_member(archive, info, *members[info.filename[: -len(".npy")]])
+            out = {}
+            for info in infos:
+                with archive.open(info) as f:
+                    out[info.filename[: -len(".npy")]] = np.lib.format.read_array(f, allow_pickle=False)
+            return out
+    except ValueError:
+        raise
+    except Exception as error:  # anything a damaged zip or .npy raises (BadZipFile, zlib.error, EOFError, ...)
+        raise ValueError(f"not a readable npz: {type(error).__name__}: {error}") from None
+
+
+def _check_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, shape: tuple, kind: str, itemsize: int) -> None:
+    """Refuse a member whose declared size, or whose .npy header, is not that of a `shape` array of
+    `kind` with items of at most `itemsize` bytes (what numpy would allocate is read from the header)."""
+    name = info.filename
+    if info.file_size > NPY_HEADER_MAX + math.prod(shape) * itemsize:
+        raise ValueError(f"{name} declares {info.file_size} bytes, more than a {shape} array takes")
+    with archive.open(info) as f:
+        version = np.lib.format.read_magic(f)
+        if version not in ((1, 0), (2, 0)):
+            raise ValueError(f"{name} is a .npy of version {version}")
+        read_header = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        stored, _, dtype = read_header(f)
+        header = f.tell()
+    if stored != shape or dtype.kind != kind or dtype.itemsize > itemsize or dtype.hasobject:
+        want = {"f": "float", "U": "text"}.get(kind, kind)
+        raise ValueError(f"{name} is a {dtype} array of shape {stored}, not a {want} array of shape {shape}")
+    if header + math.prod(shape) * dtype.itemsize != info.file_size:
+        raise ValueError(f"{name} declares {info.file_size} bytes, not what its header says")
+
+
+def no_constant(name: str):
+    """json.loads(parse_constant=...): refuse NaN and Infinity, which Python's json reads."""
+    raise ValueError(f"it holds {name}")

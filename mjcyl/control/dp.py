@@ -34,6 +34,7 @@ import hashlib
 import json
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -41,7 +42,7 @@ import numpy as np
 import scipy.sparse
 
 from analytic import EllipticCylinder, Plant
-from mjcyl.files import cache_dir, write_atomic
+from mjcyl.files import cache_dir, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
@@ -269,6 +270,11 @@ class DPController:
 
 
 # -- the cache: one npz per cylinder, torque limit, target, grid and solver version ---------------
+# A cache may come from elsewhere (copied, synced, half written by a full disk): a table is used only
+# if it is exactly what this request would solve, else it is solved again and stored over it.
+META_MAX = 1 << 16  # bytes of the meta JSON as stored (4 per character): a few kB in practice
+
+
 def cached_solve(
     plant: Plant,
     theta0: float,
@@ -281,7 +287,8 @@ def cached_solve(
     directory: Path | None = None,
     levels: int = len(ACTIONS),
 ) -> DPSolution:
-    """The solution from the cache if there, else solved and stored (atomically)."""
+    """The solution from the cache if there and whole, else solved and stored (atomically); a table
+    there that is not this request's (see _read_table) is solved again, with a warning naming it."""
     grid = default_grid(plant, theta0, theta_ref, shape)
     torques = torque_levels(levels)
     key = {
@@ -298,13 +305,55 @@ def cached_solve(
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     path = (directory or cache_dir()) / "dp" / f"dp-{digest}.npz"
     if path.is_file():
-        with np.load(path, allow_pickle=False) as data:  # a cache may come from elsewhere: no pickles
-            meta = json.loads(str(data["meta"]))
-            return DPSolution(data["q"], grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"], torques)
+        try:
+            q, meta = _read_table(path, key, table_shape(grid, levels))
+            return DPSolution(q, grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"], torques)
+        except ValueError as error:
+            why = f"DP cache {str(path)!r} is not this table ({error}): solved again and stored over it"
+            warnings.warn(why, stacklevel=2)
     solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)
     meta = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
     write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(meta)))
     return solution
+
+
+def table_shape(grid: Grid, levels: int) -> tuple[int, ...]:
+    """The shape of solve()'s Q table: (levels, n_theta, n_omega[, n_act])."""
+    return (levels, grid.n_theta, grid.n_omega) + ((grid.n_act,) if grid.n_act > 1 else ())
+
+
+def _read_table(path: Path, key: dict, shape: tuple[int, ...]) -> tuple[np.ndarray, dict]:
+    """The cached Q table and its meta, if the file is the table `key` asks for: meta equal to the
+    key (JSON-normalised), Q float of `shape`, all finite. ValueError saying what is wrong otherwise."""
+    arrays = read_npz(path, {"q": (shape, "f", 8), "meta": ((), "U", META_MAX)})
+    try:
+        meta = json.loads(str(arrays["meta"]), parse_constant=no_constant)
+    except ValueError as error:
+        raise ValueError(f"its meta is not JSON: {error}") from None
+    if not isinstance(meta, dict):
+        raise ValueError("its meta is not a JSON object")
+    stored = {k: v for k, v in meta.items() if k not in ("sweeps", "changed", "seconds")}
+    wanted = json.loads(json.dumps(key))
+    if stored != wanted:
+        differ = sorted(k for k in wanted.keys() | stored.keys() if stored.get(k) != wanted.get(k))
+        raise ValueError(f"its meta is another table's: {', '.join(differ)} differ")
+    q = arrays["q"]
+    if q.dtype not in (np.float32, np.float64):  # solve() gives float32; float16 would round the costs
+        raise ValueError(f"its Q table is {q.dtype}, not float32")
+    if not (_is_int(meta.get("sweeps")) and meta["sweeps"] == key["horizon"]):
+        raise ValueError(f"its meta says {meta.get('sweeps')!r} sweeps, not the horizon {key['horizon']}")
+    if not (_is_int(meta.get("changed")) and 0 <= meta["changed"] <= q.size):
+        raise ValueError(f"its meta's changed count {meta.get('changed')!r} is not a count of nodes")
+    seconds = meta.get("seconds")
+    if not (isinstance(seconds, (int, float)) and not isinstance(seconds, bool) and 0 <= seconds < math.inf):
+        raise ValueError(f"its meta's seconds {seconds!r} is not a duration")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"its Q table holds {np.count_nonzero(~np.isfinite(q))} NaN or infinite values")
+    return q, meta
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 # -- grid helpers -------------------------------------------------------------------------------

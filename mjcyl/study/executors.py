@@ -3,24 +3,41 @@
 Both hand each cell to mjcyl.study.cells.run_cell in a worker and store its result here, in the
 driver, as it comes back (store_cell): finished cells are skipped on a rerun, and a killed run
 loses only the cells in flight.
+
+A run leaves nothing behind however it ends: the local workers' temporary folders live in the
+study's folder (DIR/.scratch/<run id>/), removed when the run ends, and by the next run if it was
+killed outright (its lock, DIR/.scratch/<run id>.lock, is held by its driver while it lives; Ray's
+workers, on other machines, keep their system's). SIGTERM interrupts the driver as Ctrl-C does. The
+run is in DIR/runs.json from its start, updated as cells are stored (mjcyl.study.cells.record_run).
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing
 import os
+import secrets
+import shutil
 import signal
 import sys
+import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
-from mjcyl.study.cells import is_done, log_run, run_cell, store_cell
+from mjcyl.study.cells import is_done, mark_interrupted, record_run, run_cell, run_entry, store_cell
 from mjcyl.study.grid import Cell
 
+try:
+    import fcntl
+except ImportError:  # Windows: no flock; a run there takes any other run's scratch for a dead one's
+    fcntl = None
+
 EXECUTORS = ("local", "ray")
+SCRATCH = ".scratch"  # in the study's folder: each run's lock, and its local workers' temporary folders
 
 
 def run_cells(
@@ -33,61 +50,88 @@ def run_cells(
     work: Callable[[Cell], dict] = run_cell,
     desc: str = "reproduce",
 ) -> dict:
-    """Run the cells not yet stored in `out`; returns how many ran and were skipped, and the
-    failures (one line each: the other cells go on)."""
+    """Run the cells not yet stored in `out` (or stored unusable: is_done); returns how many ran and
+    were skipped, and the failures (one line each: the other cells go on). The run is in runs.json
+    from its start (see the module doc); SIGTERM or Ctrl-C stops the workers, removes their scratch,
+    records the run as interrupted and raises KeyboardInterrupt."""
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; valid: {list(EXECUTORS)}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if executor == "local" and address is not None:
         raise ValueError("--address is for --executor ray")
+    out = Path(out)
+    locks = out.resolve() / SCRATCH
+    _sweep(locks)  # what runs killed outright left
+    mark_interrupted(out, lambda run: isinstance(run, str) and _held(locks / f"{run}.lock"))
     todo = [cell for cell in cells if not is_done(out, cell)]
     todo.sort(key=lambda cell: cell.cost, reverse=True)  # long cells first: the pool ends with short ones
     counts: dict = {"run": len(todo), "skipped": len(cells) - len(todo), "failed": []}
     if not todo:
         return counts
     started, clock = time.time(), time.perf_counter()
+    run_id, lock = _hold(locks)
+    scratch = locks / run_id if executor == "local" else None
+    entry = run_entry(run_id, started, executor, workers, counts["skipped"])
+    stored, status = 0, "interrupted"
+
+    def note(now: str = "running") -> None:  # the run's entry in runs.json, as it stands
+        wall_s = round(time.perf_counter() - clock, 1)
+        entry.update(status=now, wall_s=wall_s, cells_run=stored, failed=len(counts["failed"]))
+        record_run(out, entry)
+
     run = _local if executor == "local" else _ray
     bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(cells), initial=counts["skipped"], unit="cell", desc=desc)
     try:
-        for cell, result in run(todo, workers, address, work):
-            if isinstance(result, BaseException):  # reported, not stored: a rerun tries it again
-                counts["failed"].append(f"{cell.key}: {type(result).__name__}: {result}")
-                counts["run"] -= 1
-            else:
-                store_cell(out, result)
-            if bar is not None:
-                bar.set_postfix_str(cell.key, refresh=False)
-                bar.update()
+        record_run(out, entry)
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(cells), initial=counts["skipped"], unit="cell", desc=desc)
+        with _sigterm_interrupts(), contextlib.closing(run(todo, workers, address, work, scratch)) as results:
+            for cell, result in results:
+                if isinstance(result, BaseException):  # reported, not stored: a rerun tries it again
+                    counts["failed"].append(f"{cell.key}: {type(result).__name__}: {result}")
+                    counts["run"] -= 1
+                else:
+                    store_cell(out, result)
+                    stored += 1
+                note()
+                if bar is not None:
+                    bar.set_postfix_str(cell.key, refresh=False)
+                    bar.update()
+        status = "finished"
     finally:
         if bar is not None:
             bar.close()
-        log_run(out, started, time.perf_counter() - clock, executor, workers, counts)
+        try:
+            note(status)
+        finally:
+            _release(locks, run_id, lock)
     return counts
 
 
-def _local(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:
+def _local(cells: list[Cell], workers: int, address: str | None, work, scratch: Path | None) -> Iterator[tuple]:
     # spawn, not fork: workers start clean (no copied torch threads or GL state)
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_die_with_parent) as pool:
-        pending = {pool.submit(work, cell): cell for cell in cells}
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    cell = pending.pop(future)
-                    error = future.exception()
-                    yield cell, error if error is not None else future.result()
-        finally:
-            for future in pending:
-                future.cancel()
+    if scratch is not None:
+        scratch.mkdir(parents=True, exist_ok=True)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker, initargs=(scratch,))
+    pending = {pool.submit(work, cell): cell for cell in cells}
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                cell = pending.pop(future)
+                error = future.exception()
+                yield cell, error if error is not None else future.result()
+    finally:
+        if pending:  # interrupted: end the cells in flight now, before their scratch is removed
+            _kill_workers(pool)
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ray(cells: list[Cell], workers: int, address: str | None, work) -> Iterator[tuple]:
+def _ray(cells: list[Cell], workers: int, address: str | None, work, scratch: Path | None) -> Iterator[tuple]:
     try:
         import ray
     except ImportError:
@@ -117,6 +161,24 @@ def _ray(cells: list[Cell], workers: int, address: str | None, work) -> Iterator
             ray.shutdown()
 
 
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGKILL the pool's workers and reap them: shutdown() alone would wait for their cells, minutes
+    each. (Python 3.14 has pool.kill_workers(); before it, the processes are only in _processes.)"""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.kill()
+    for process in processes:
+        process.join()
+
+
+def _start_worker(scratch: Path | None) -> None:
+    """A local worker's start: it dies with the driver, and its temporary files go to `scratch`."""
+    _die_with_parent()
+    if scratch is not None:
+        tempfile.tempdir = str(scratch)  # run_cell's TemporaryDirectory, and whatever else asks tempfile
+        os.environ["TMPDIR"] = str(scratch)  # and the programs it starts
+
+
 def _die_with_parent() -> None:
     """Linux: a worker gets SIGKILL when the driver dies, however it dies; otherwise it would train
     on, for minutes, a cell nobody will store."""
@@ -125,3 +187,82 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
         if os.getppid() == 1:  # the driver died before prctl
             os._exit(1)
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM (kill, a scheduler's stop) raises KeyboardInterrupt in the driver, as Ctrl-C does, so
+    that the finally blocks stop the workers, remove their scratch and record the run. Only where
+    SIGTERM would kill outright (no handler of the caller's), and only the main thread takes signals."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
+        yield
+        return
+
+    def interrupt(signum: int, frame) -> None:
+        raise KeyboardInterrupt("SIGTERM")
+
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+# -- a run's lock and scratch: DIR/.scratch/<id>.lock, flocked by its driver, and DIR/.scratch/<id>/ --------
+def _hold(folder: Path) -> tuple[str, int]:
+    """A new run id and its lock, <id>.lock in `folder`, held until _release or the driver's death
+    (the kernel drops a flock however its process dies), so another run's sweep spares this run."""
+    folder.mkdir(parents=True, exist_ok=True)
+    while True:
+        run = f"{os.getpid()}-{secrets.token_hex(4)}"
+        path = folder / f"{run}.lock"
+        descriptor = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+        if fcntl is None:
+            return run, descriptor
+        fcntl.flock(descriptor, fcntl.LOCK_EX)
+        with contextlib.suppress(FileNotFoundError):
+            if os.stat(path).st_ino == os.fstat(descriptor).st_ino:
+                return run, descriptor
+        os.close(descriptor)  # a sweep took it for a dead run's between its creation and the flock: anew
+
+
+def _release(folder: Path, run: str, descriptor: int) -> None:
+    shutil.rmtree(folder / run, ignore_errors=True)
+    (folder / f"{run}.lock").unlink(missing_ok=True)
+    os.close(descriptor)
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # if no other run is in it
+
+
+def _sweep(folder: Path) -> None:
+    """Remove what dead runs left in `folder`: every lock no driver holds, and every run's folder
+    whose lock is not held (a driver killed outright could not remove its own)."""
+    if not folder.is_dir():
+        return
+    for path in folder.iterdir():
+        lock = path if not path.is_dir() else folder / f"{path.name}.lock"
+        if _held(lock):
+            continue
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        folder.rmdir()
+
+
+def _held(path: Path) -> bool:
+    """Whether a live driver holds the lock `path` (False where there is no such file, or no flock)."""
+    if fcntl is None:
+        return False
+    try:
+        descriptor = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(descriptor)  # and with it the lock, if it was taken
+    return False
