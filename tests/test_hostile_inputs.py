@@ -11,6 +11,7 @@ import time
 import imageio.v2 as imageio
 import numpy as np
 import pytest
+from test_render import FullTorque
 
 import mjcyl  # noqa: F401  (chooses the GL backend)
 from analytic import EllipticCylinder, Plant
@@ -164,16 +165,6 @@ def test_latency_has_a_physical_range():
     assert late.step(1)[4]["measured"] == (0.0, 0.0)  # still the first reading
     for steps in (101, -1, True, 2.0):
         one_line_error("latency", lambda s=steps: Latency(env, s))
-
-
-class FullTorque:
-    action_type = "discrete"
-
-    def reset(self) -> None:
-        pass
-
-    def __call__(self, theta: float, omega: float) -> int:
-        return 2
 
 
 def test_render_settings_have_a_range(tmp_path):

@@ -62,18 +62,23 @@ def with_weights(target: Path, edit, source: Path | None = None) -> Path:
     return rewrite(target, change, source)
 
 
+def write_zeros(archive: zipfile.ZipFile, name: str, size: int) -> None:
+    """A deflated member of `size` zero bytes, streamed: a few MB in memory however large."""
+    info = zipfile.ZipInfo(name)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    with archive.open(info, "w", force_zip64=True) as f:
+        chunk = bytes(2**22)
+        for _ in range(size // len(chunk)):
+            f.write(chunk)
+
+
 def deflated(target: Path, member: str, size: int, declared: int | None = None) -> Path:
     """A copy in which `member` is `size` deflated zeros; `declared` rewrites the size the central
     directory gives (a lie: zipfile trusts it)."""
     with zipfile.ZipFile(shipped_policy("h2v")) as old, zipfile.ZipFile(target, "w") as new:
         for name in old.namelist():
             if name == member:
-                info = zipfile.ZipInfo(name)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                with new.open(info, "w", force_zip64=True) as f:
-                    chunk = bytes(2**22)
-                    for _ in range(size // len(chunk)):
-                        f.write(chunk)
+                write_zeros(new, name, size)
             else:
                 new.writestr(name, old.read(name))
     if declared is not None:
@@ -101,12 +106,7 @@ def compressed_weights(target: Path, size: int) -> Path:
         with zipfile.ZipFile(buffer, "w") as new:
             for info in inner.infolist():
                 if info.filename.endswith("/data/0"):
-                    record = zipfile.ZipInfo(info.filename)
-                    record.compress_type = zipfile.ZIP_DEFLATED
-                    with new.open(record, "w", force_zip64=True) as f:
-                        chunk = bytes(2**22)
-                        for _ in range(size // len(chunk)):
-                            f.write(chunk)
+                    write_zeros(new, info.filename, size)
                 else:
                     new.writestr(info, inner.read(info.filename))
         return buffer.getvalue()
