@@ -98,7 +98,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     import json
 
     from mjcyl import plots
-    from mjcyl.evaluate import table
+    from mjcyl.evaluate import as_printed, table
 
     if args.plot:
         _folder(args, args.plot)
@@ -111,7 +111,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             str(plots.phase(traj, Path(args.plot) / f"{stem}-phase.png", title)),
         ]
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(as_printed(result)))
     else:
         print(table(result))
         for path in result.get("plots", []):
@@ -173,6 +173,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     cells = study_grid(args.grid, seeds=args.seeds)
     out = _folder(args, args.out)
+    _say_cost(args, cells, out)
     print(
         f"{len(cells)} cells ({args.grid} grid) into {out.resolve()}, "
         f"{args.workers} worker(s), executor {args.executor}"
@@ -184,6 +185,35 @@ def _reproduce(args: argparse.Namespace) -> int:
     report = write_report(out)
     print(f"wrote {report.resolve()}")
     return 1 if counts["failed"] else 0
+
+
+def _say_cost(args: argparse.Namespace, cells: list, out: Path) -> None:
+    """One line on stderr before a study starts: how many cells it will run, about how long, and the
+    smaller grids (the full one runs for hours)."""
+    from mjcyl.study import study_grid
+    from mjcyl.study.executors import CELL_SECONDS, cell_seconds, duration, pending, wall_estimate
+
+    todo = pending(cells, out)
+    if not todo:
+        return
+    stored = f", {len(cells) - len(todo)} of {len(cells)} stored already" if len(todo) < len(cells) else ""
+    seeds = f", {args.seeds} seed{'s' if args.seeds > 1 else ''}" if args.grid == "full" else ""
+    each = ", ".join(
+        f"{what} ~{duration(CELL_SECONDS[rank]).removeprefix('about ')}"
+        for what, rank in (("a DQN trained on MuJoCo", 3.0), ("on analytic", 2.0), ("DP", 1.0), ("SU", 0.0))
+    )
+    options = [("--seeds 1", "full")] if args.grid == "full" and args.seeds > 1 else []
+    options += [(f"--grid {grid}", grid) for grid in GRIDS[: GRIDS.index(args.grid)][::-1]]
+    smaller = [
+        f"{flag} ({duration(wall_estimate(study_grid(grid, 1), args.workers, cell_seconds))})" for flag, grid in options
+    ]
+    hint = f"; for a smaller run: {' or '.join(smaller)}" if smaller else ""
+    print(
+        f"mjcyl reproduce: {len(todo)} cells to run ({args.grid} grid{seeds}{stored}), "
+        f"{duration(wall_estimate(todo, args.workers, cell_seconds))} on {args.workers} worker(s) "
+        f"(estimated per cell: {each}){hint}",
+        file=sys.stderr,
+    )
 
 
 def _robustness(args: argparse.Namespace) -> int:
@@ -264,15 +294,42 @@ def _plant_of(result: dict):
     return Plant(**{name: result[name] for name in Plant.names() if name in result})
 
 
-CONTROLLER_HELP = (
-    "dqn: a trained DQN policy (the one shipped for the task, or --policy); sac, td3, ppo: a trained "
-    "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); su: the paper's "
-    "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, the "
-    "least ISE any controller can reach with the three torques (or --levels; solved once per cylinder and task, "
-    "then cached)"
-)
+def _controller_help(levels: bool) -> str:
+    """--controller's help; `levels`: the command has --levels (robustness plays the DP's three torques)."""
+    torques = "the three torques (or --levels)" if levels else "the three torques"
+    return (
+        "dqn: a trained DQN policy (the one shipped for the task, or --policy); sac, td3, ppo: a trained "
+        "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); su: the paper's "
+        "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, "
+        f"the least ISE any controller can reach with {torques}; solved once per cylinder and task, then cached"
+    )
+
+
+CONTROLLER_HELP = _controller_help(levels=True)
 CONTROLLER_CHOICES = ["dqn", "sac", "td3", "ppo", "su", "dp"]
 CREATES = "missing folders are created"
+# the backend each command defaults to, and why: said in each --backend help, since they differ
+PLAYING_BACKEND = (
+    "default mujoco (the contact model: it shows what the ideal one leaves out); train and robustness default to "
+    "analytic (exact rolling without slip, about 9 x faster)"
+)
+STUDY_BACKEND = (
+    "default analytic (exact rolling without slip, about 9 x faster than mujoco, the contact model, which demo, "
+    "evaluate and render default to)"
+)
+# each --config's env-step budget, mjcyl.training.config's timesteps (tested equal; not imported, as that
+# imports torch): a ceiling where the stopping rule may end the run sooner
+CONFIG_BUDGETS = {
+    "fast": 1_000_000,
+    "paper": 2_048_000,
+    "robust": 1_000_000,
+    "sac": 1_000_000,
+    "td3": 1_000_000,
+    "td3-latency": 1_000_000,
+    "td3-swing": 1_000_000,
+    "td3-es": 1_000_000,
+    "ppo": 1_000_000,
+}
 
 
 def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
@@ -331,7 +388,7 @@ def _add_cylinder_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
+def _add_episode_options(parser: argparse.ArgumentParser) -> None:
     """What one episode is run with: the controller, its policy, the task, backend and cylinder."""
     from mjcyl.tasks import TASKS
 
@@ -359,7 +416,7 @@ def _add_episode_options(parser: argparse.ArgumentParser, backend: str) -> None:
         "three actions; more play continuous torques): what a finer actuator could reach",
     )
     parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
-    parser.add_argument("--backend", default=backend, choices=["mujoco", "analytic"], help=f"default {backend}")
+    parser.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help=PLAYING_BACKEND)
     _add_cylinder_options(parser)
     parser.add_argument(
         "--action-type",
@@ -473,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
         "algorithm (shipped for the algorithm that did best on the task)",
     )
     demo.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
-    demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help="default mujoco")
+    demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help=PLAYING_BACKEND)
     demo.add_argument(
         "--out-dir", default=".", metavar="DIR", help=f"where the two files go (default: here; {CREATES})"
     )
@@ -484,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run a controller for one episode (2048 steps of 10 ms) and print ISE, ITSE, settling "
         "time, error band, overshoot, effort and torque switches.",
     )
-    _add_episode_options(ev, backend="mujoco")
+    _add_episode_options(ev)
     ev.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     ev.add_argument(
         "--plot", metavar="DIR", help=f"also write theta(t)/tau(t) and phase-portrait PNGs into DIR ({CREATES})"
@@ -495,7 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a controller for one episode and write an MP4 of it",
         description="Run a controller for one episode and write an H.264 MP4 of it, drawn offscreen (EGL).",
     )
-    _add_episode_options(rd, backend="mujoco")
+    _add_episode_options(rd)
     rd.add_argument(
         "--out", default="rollout.mp4", metavar="FILE", help=f"the MP4 to write (default rollout.mp4; {CREATES})"
     )
@@ -540,13 +597,15 @@ def build_parser() -> argparse.ArgumentParser:
         "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
         "a rerun skips them.",
     )
-    rb.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=CONTROLLER_HELP)
+    rb.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=_controller_help(levels=False))
     rb.add_argument(
         "--policy",
-        help="--controller dqn: 'robust' (the shipped robust DQN), or a policy .zip (default: the shipped DQN)",
+        metavar="ZIP",
+        help="--controller dqn|sac|td3|ppo: a policy .zip of that algorithm (default: the one shipped for the "
+        "task); dqn also 'robust', the shipped robust DQN",
     )
     rb.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
-    rb.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
+    rb.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help=STUDY_BACKEND)
     rb.add_argument(
         "--predict",
         action="store_true",
@@ -587,20 +646,27 @@ def build_parser() -> argparse.ArgumentParser:
         "fast config, used unless --config names another of the same algorithm",
     )
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
-    tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help="default analytic")
+    tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help=STUDY_BACKEND)
+    budgets = ", ".join(f"{name} {steps / 1e6:g} M" for name, steps in CONFIG_BUDGETS.items())
     tr.add_argument(
         "--config",
-        choices=["fast", "paper", "robust", "sac", "td3", "td3-latency", "td3-swing", "td3-es", "ppo"],
+        choices=list(CONFIG_BUDGETS),
         help="fast (the default DQN): ours; paper: the paper's DQN; robust: fast under the lab set's randomized "
         "cylinders, sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input; "
         "sac, td3, ppo: each algorithm's fast config (the default for its --algo); td3-latency: td3 with the "
         "graded reward, an action penalty and episodes 0 or 1 step late (v2v's unstable hold, one step late); "
         "td3-swing: td3-latency whose actor is kept out of tanh's saturation and pulled to the critic's best of "
         "five torques (out of h2v's and h2h's push-and-rock optimum); td3-es: td3-swing, then evolution "
-        "strategies on its actor once it swings up (h2v's and h2h's smooth policies)",
+        "strategies on its actor once it swings up (h2v's and h2h's smooth policies). Budgets (default --timesteps), "
+        f"in env steps: {budgets}; a ceiling, not a length: every config but paper stops once it has beaten the "
+        "paper's DQN and its ISE stops improving (td3-es's ES phase: at most 300 generations after it)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
-    tr.add_argument("--timesteps", type=_positive_int, help="env steps in all (default: the config's budget)")
+    tr.add_argument(
+        "--timesteps",
+        type=_positive_int,
+        help="env steps at most (default: the config's budget, listed under --config)",
+    )
     tr.add_argument(
         "--out",
         type=Path,

@@ -6,8 +6,11 @@ from pathlib import Path
 
 from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
+from mjcyl.control.trained import ALGORITHMS, policies_folder
 from mjcyl.env import EllipticCylinderEnv
+from mjcyl.metrics import SETTLE_BAND
 from mjcyl.rollout import Trajectory, rollout
+from mjcyl.timing import CONTROL_DT
 from mjcyl.wrappers import AngleOnly
 from mjcyl.wrappers import sensed as with_sensor
 
@@ -21,6 +24,9 @@ UNITS = {
     "switches": "",
     "torque_variation": "τ_max",
 }
+# s: a settling time this close to the episode's end is printed as "never": that it stays is not seen
+# (a sample or two inside the band at the end, as the metric counts it, shows no hold)
+LAST_SECOND = 1.0
 
 
 def evaluate(
@@ -85,9 +91,34 @@ def evaluate(
         **_contact(traj),
         **traj.metrics(),
     }
-    if controller == "dqn":
+    if controller in ALGORITHMS:  # the file played, shipped or given (Estimated wraps the controller)
         result["policy"] = str(getattr(policy_controller, "controller", policy_controller).path)
     return result, traj
+
+
+def as_printed(result: dict) -> dict:
+    """The result as evaluate, render and demo print and write it: a settling time within the episode's
+    last LAST_SECOND is None ("never"), and `settling_note` says why an episode has none (None where it
+    settled). The metric itself (mjcyl.metrics: from when |e| stays within the band to the end) is not
+    changed."""
+    settling, end = result.get("settling_time"), result["steps"] * CONTROL_DT
+    if "settling_note" in result:  # printed already
+        return result
+    if settling is None:
+        return {**result, "settling_note": f"outside {SETTLE_BAND:g} rad at the end"}
+    if settling > end - LAST_SECOND + 1e-9:
+        note = f"within {SETTLE_BAND:g} rad only from {settling:.2f} s, in the episode's last {LAST_SECOND:g} s"
+        return {**result, "settling_time": None, "settling_note": note}
+    return {**result, "settling_note": None}
+
+
+def policy_label(path: str) -> str:
+    """A policy file as a header names it: "shipped h2v.zip", "robust DQN, shipped h2v-robust.zip", or
+    the path as given."""
+    file = Path(path)
+    if file.parent.resolve() != policies_folder().resolve():
+        return str(path)
+    return f"{'robust DQN, ' if file.stem.endswith('-robust') else ''}shipped {file.name}"
 
 
 def _contact(traj: Trajectory) -> dict:
@@ -99,9 +130,12 @@ def _contact(traj: Trajectory) -> dict:
 
 
 def table(result: dict) -> str:
-    """The result as a readable table."""
+    """The result as a readable table (its settling time as_printed)."""
+    result = as_printed(result)
+    played = f" ({policy_label(result['policy'])})" if result.get("policy") else ""
     head = (
-        f"{result['controller'].upper()} on {result['task']} ({result['backend']}, {result['action_type']} actions): "
+        f"{result['controller'].upper()}{played} on {result['task']} ({result['backend']}, "
+        f"{result['action_type']} actions): "
         f"m {1e3 * result['mass']:g} g, a {1e3 * result['a']:g} mm, b {1e3 * result['b']:g} mm, "
         f"tau_max {result['tau_max']:g} N m, theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad, "
         f"{result['steps']} steps"
@@ -120,7 +154,7 @@ def table(result: dict) -> str:
         lines.append(f"  the contact stopped rolling: {result['contact']} at step {result['contact_step']}")
     for name, unit in UNITS.items():
         value = result[name]
-        text = "never (outside 0.02 rad at the end)" if value is None else f"{value:.4g}"
+        text = f"never ({result['settling_note']})" if value is None else f"{value:.4g}"
         lines.append(f"  {name:<14} {text:>10} {unit}")
     if result["diverged"]:
         lines.append("  the episode diverged (non-finite state or |omega| > 1000 rad/s)")
@@ -153,7 +187,7 @@ def realism_text(result: dict) -> str:
 def comparison(rows: list[tuple[str, dict]]) -> str:
     """Rows of (label, metrics) side by side: ISE, ITSE, settling time, error band and torque
     variation; None prints as '–' (the paper gives no ISE for v2v and v2h, nor any variation) or
-    'never' (settling)."""
+    'never' (settling; an episode's metrics as_printed)."""
     columns = (
         ("ise", "ISE [rad² s]", "{:.3f}"),
         ("itse", "ITSE [rad² s²]", "{:.3f}"),
@@ -164,6 +198,7 @@ def comparison(rows: list[tuple[str, dict]]) -> str:
     width = max(len(label) for label, _ in rows) + 2
     lines = [" " * width + "".join(f"{head:>16}" for _, head, _ in columns)]
     for label, metrics in rows:
+        metrics = as_printed(metrics) if "steps" in metrics else metrics  # an episode's, not the paper's
         cells = []
         for key, _, fmt in columns:
             value = metrics.get(key)

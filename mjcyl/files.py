@@ -15,7 +15,7 @@ import tempfile
 import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import BinaryIO
+from typing import IO
 
 import numpy as np
 
@@ -38,9 +38,23 @@ def output_folder(path: str | Path) -> tuple[Path, list[Path]]:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise OutputError(f"cannot create the folder {str(path)!r}: {error.strerror or error}") from None
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise OutputError(f"cannot write into {str(path)!r}: permission denied")
+    try:
+        _write_probe(path)
+    except OSError as error:
+        for folder in reversed(missing):  # leave nothing behind for a location that fails
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        reason = error.strerror or error
+        raise OutputError(f"cannot write into {str(path)!r}: a test file there failed ({reason})") from None
     return path, missing
+
+
+def _write_probe(folder: Path) -> None:
+    """Make and remove a hidden file in `folder`: writing is the only check that holds everywhere
+    (os.access says yes to root in /proc, or on some network file systems, where writes then fail)."""
+    descriptor, name = tempfile.mkstemp(dir=folder, prefix=".mjcyl-write-check-")
+    os.close(descriptor)
+    os.unlink(name)
 
 
 def output_file(path: str | Path, suffix: str | None = None) -> tuple[Path, list[Path]]:
@@ -57,7 +71,7 @@ def output_file(path: str | Path, suffix: str | None = None) -> tuple[Path, list
     return path, missing
 
 
-def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> Path:
+def write_atomic(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
     """Call write(f) on a temporary file beside `path`, flush it to disk, then rename it into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

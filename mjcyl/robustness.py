@@ -27,6 +27,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -260,7 +262,13 @@ def robustness(
     lab_run = lab_cases(controller, task, backend, lab, **common)[:lab_size]
     played = [case for *_, case in points] + lab_run
     cases = list({c.key: c for c in [*played, *(c.oracle() for c in played)]}.values())
-    counts = run_cells(cases, Path(out), executor, workers, address, progress, work=run_case, desc="robustness")
+    labels = _labels(points, lab_run)
+    if progress:
+        print(cost_line(cases, Path(out), workers, backend), file=sys.stderr)
+    desc = f"robustness {controller} {task} {backend}"
+    counts = run_cells(
+        cases, Path(out), executor, workers, address, progress, work=run_case, desc=desc, describe=_describe(labels)
+    )
     if counts["failed"]:
         raise RuntimeError("cases failed (a rerun retries them):\n  " + "\n  ".join(counts["failed"]))
     results = {c.key: load_cell(Path(out) / "cells" / f"{c.key}.json", trajectories=False) for c in cases}
@@ -304,6 +312,57 @@ def robustness(
             "torque_variation_median": _median([row["torque_variation"] for row in rows]),
         }
     return summary
+
+
+# s of CPU a case takes in a worker, measured (h2v, DQN and SU; the first case of a worker adds its imports):
+# an oracle (its DP solve, 401 x 201, and the episode) or a controller's episode, by backend
+CASE_SECONDS = {
+    ("oracle", "analytic"): 6.0,
+    ("oracle", "mujoco"): 10.0,
+    ("play", "analytic"): 3.0,
+    ("play", "mujoco"): 4.5,
+}
+
+
+def case_seconds(case: Case) -> float:
+    return CASE_SECONDS["oracle" if case.controller == "oracle" else "play", case.backend]
+
+
+def cost_line(cases: list[Case], out: Path, workers: int, backend: str) -> str:
+    """What a run will cost, said before it starts: the cases still to run, their estimated time, and how
+    to ask for less."""
+    from mjcyl.study.executors import duration, pending, wall_estimate
+
+    todo = pending(cases, out)
+    if not todo:
+        return f"robustness: all {len(cases)} cases are stored in {str(out)!r} already; reading them back"
+    oracles = sum(case.controller == "oracle" for case in todo)
+    stored = f"; {len(cases) - len(todo)} stored already" if len(todo) < len(cases) else ""
+    seconds = {what: duration(CASE_SECONDS[what, backend]).removeprefix("about ") for what in ("oracle", "play")}
+    return (
+        f"robustness: {len(todo)} cases to run ({len(todo) - oracles} episodes, {oracles} oracles{stored}), "
+        f"{duration(wall_estimate(todo, workers, case_seconds))} on {workers} worker(s) (estimated for idle cores: an "
+        f"episode ~{seconds['play']}, an oracle ~{seconds['oracle']} on {backend}); for a smaller run: --lab-size 10, "
+        "--axes mass latency, or --lab-size 0 for the sweeps alone"
+    )
+
+
+def _labels(points: list[tuple[str, float, Case]], lab_run: list[Case]) -> dict[str, str]:
+    """What each case is, for the progress bar: its sweep point or lab cylinder, and the oracles' too."""
+    labels: dict[str, str] = {}
+    for axis, value, case in points:
+        nominal = not case.plant and not case.sigma_theta and not case.latency
+        labels.setdefault(case.key, "nominal" if nominal else f"{axis} {value:g} {UNITS[axis]}")
+    for i, case in enumerate(lab_run):
+        labels[case.key] = f"lab cylinder {i}"
+    for case in [*(c for *_, c in points), *lab_run]:
+        oracle = case.oracle()
+        labels.setdefault(oracle.key, "oracle, nominal" if not oracle.plant else f"oracle, {labels[case.key]}")
+    return labels
+
+
+def _describe(labels: dict[str, str]) -> Callable[[Case], str]:
+    return lambda case: labels.get(case.key, case.key)
 
 
 def table(summary: dict) -> str:

@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
+from typing import Any
 
 from mjcyl.study.cells import is_done, mark_interrupted, record_run, run_cell, run_entry, store_cell
 from mjcyl.study.grid import Cell
@@ -49,11 +50,13 @@ def run_cells(
     progress: bool = True,
     work: Callable[[Cell], dict] = run_cell,
     desc: str = "reproduce",
+    describe: Callable[[Any], str] | None = None,
 ) -> dict:
     """Run the cells not yet stored in `out` (or stored unusable: is_done); returns how many ran and
     were skipped, and the failures (one line each: the other cells go on). The run is in runs.json
     from its start (see the module doc); SIGTERM or Ctrl-C stops the workers, removes their scratch,
-    records the run as interrupted and raises KeyboardInterrupt."""
+    records the run as interrupted and raises KeyboardInterrupt. The progress bar names each cell as
+    it finishes by describe(cell) (default: its key)."""
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; valid: {list(EXECUTORS)}")
     if workers < 1:
@@ -98,7 +101,7 @@ def run_cells(
                     stored += 1
                 note()
                 if bar is not None:
-                    bar.set_postfix_str(cell.key, refresh=False)
+                    bar.set_postfix_str(describe(cell) if describe else cell.key, refresh=False)
                     bar.update()
         status = "finished"
     finally:
@@ -109,6 +112,39 @@ def run_cells(
         finally:
             _release(locks, run_id, lock)
     return counts
+
+
+# -- what a run will cost, said before it starts ------------------------------------------------------------
+# s per study cell, by Cell.cost (its rank: DQN on MuJoCo, DQN, DP, SU): the tables grid measured 0.94 h of
+# cell time for 17 DQNs, 16 DPs and 16 SUs (docs/reproduce-tables/report.md: 28.4 min on 2 workers), the
+# quick grid 0.53 h; the full grid's ~6 h on 2 cores puts a DQN trained on MuJoCo at ~12 min
+CELL_SECONDS = {3.0: 720.0, 2.0: 170.0, 1.0: 20.0, 0.0: 5.0}
+
+
+def cell_seconds(cell: Cell) -> float:
+    """A study cell's estimated wall time on one worker."""
+    return CELL_SECONDS.get(cell.cost, max(CELL_SECONDS.values()))
+
+
+def pending(cells: list, out: Path) -> list:
+    """The cells with no record stored in `out` yet (by name only: run_cells reads each one it finds)."""
+    return [cell for cell in cells if not (Path(out) / "cells" / f"{cell.key}.json").is_file()]
+
+
+def wall_estimate(cells: list, workers: int, seconds: Callable[[Any], float]) -> float:
+    """The wall time of `cells` on `workers` if each takes seconds(cell): longest first onto the least
+    loaded worker, as run_cells hands them out."""
+    loads = [0.0] * max(1, workers)
+    for cost in sorted(map(seconds, cells), reverse=True):
+        loads[loads.index(min(loads))] += cost
+    return max(loads)
+
+
+def duration(seconds: float) -> str:
+    """'about 6.0 h', 'about 28 min', 'about 40 s'."""
+    if seconds >= 5400:
+        return f"about {seconds / 3600:.1f} h"
+    return f"about {seconds / 60:.0f} min" if seconds >= 90 else f"about {seconds:.0f} s"
 
 
 def _local(cells: list[Cell], workers: int, address: str | None, work, scratch: Path | None) -> Iterator[tuple]:

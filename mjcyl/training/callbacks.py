@@ -21,7 +21,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from mjcyl.control.trained import make_policy_controller, policy_actions
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.files import replacing, sign, signed, write_atomic
-from mjcyl.paper import beats_paper_rl
+from mjcyl.metrics import SETTLE_BAND
+from mjcyl.paper import beats_paper_rl, reported
 from mjcyl.rollout import rollout
 
 EVAL_COLUMNS = ("ise", "itse", "settling_time", "error_band", "torque_variation", "beats_paper")
@@ -91,6 +92,27 @@ class EpisodeLog(BaseCallback):
         self.elapsed = 0.0  # wall seconds of training, over resumes
         self._recent: deque[float] = deque(maxlen=20)
         self._bar = None  # the progress bar, from the start of training until close()
+        self.rule: StoppingRule | None = None  # the evaluations' rule (follow()): the bar says where it stands
+        self.eval_freq = 0
+
+    def follow(self, rule: StoppingRule, eval_freq: int) -> None:
+        """Show `rule` on the bar: where it may end the run, the budget is a ceiling, with no ETA."""
+        self.rule, self.eval_freq = rule, eval_freq
+
+    @property
+    def may_stop_early(self) -> bool:
+        return self.rule is not None and self.rule.patience >= 0
+
+    def rule_note(self) -> str:
+        """Where the stopping rule stands, for the bar ('' where only the budget ends the run)."""
+        rule = self.rule
+        if rule is None or rule.patience < 0:
+            return ""
+        if rule.criterion is None:
+            return "paper not beaten yet: the budget is a ceiling"
+        left = rule.patience + 1 - rule.stale  # evaluations without a gain before the rule stops the run
+        gain = f" a {100 * rule.min_gain:g} % gain" if rule.min_gain else " a new best"
+        return f"paper beaten: stops after {left} more evals ({left * self.eval_freq:,} steps) without{gain}"
 
     def _on_training_start(self) -> None:
         n = self.training_env.num_envs
@@ -103,8 +125,15 @@ class EpisodeLog(BaseCallback):
             self._csv.writerow(LOG_COLUMNS)
         from tqdm.auto import tqdm
 
+        # the stopping rule may end the run long before the budget: no ETA toward it, and "at most"
+        ceiling = "{l_bar}{bar}| {n_fmt}/{total_fmt} at most [{elapsed}, {rate_fmt}{postfix}]"
         self._bar = tqdm(
-            total=self.total, initial=self.num_timesteps, unit="step", unit_scale=True, disable=not self.progress
+            total=self.total,
+            initial=self.num_timesteps,
+            unit="step",
+            unit_scale=True,
+            disable=not self.progress,
+            bar_format=ceiling if self.may_stop_early else None,
         )
 
     def _on_step(self) -> bool:
@@ -131,10 +160,16 @@ class EpisodeLog(BaseCallback):
         if ended.size:
             self._file.flush()  # whole rows on disk, so a checkpoint never names rows that were lost
         self._bar.update(self.num_timesteps - self._bar.n)
-        if self._recent:
-            eps = {"eps": f"{self.epsilon.value:.3f}"} if self.epsilon is not None else {}
-            self._bar.set_postfix(episodes=self.episodes, reward=f"{np.mean(self._recent):.3g}", **eps, refresh=False)
+        self._bar.set_postfix_str(self._postfix(), refresh=False)
         return True
+
+    def _postfix(self) -> str:
+        """The bar's tail: the recent episodes, and where the stopping rule stands."""
+        parts = []
+        if self._recent:
+            eps = f", eps {self.epsilon.value:.3f}" if self.epsilon is not None else ""
+            parts.append(f"episodes {self.episodes}, reward {np.mean(self._recent):.3g}{eps}")
+        return "; ".join([*parts, self.rule_note()] if self.may_stop_early else parts)
 
     def _on_training_end(self) -> None:
         self.close()
@@ -241,6 +276,7 @@ class Evaluation(BaseCallback):
         self.handover = handover  # (settle_by s, after env steps): see handing_over
         self.swung_up: int | None = None  # env steps at the first evaluation that settled by settle_by
         self.last = 0
+        log.follow(rule, eval_freq)
 
     @property
     def handing_over(self) -> bool:
@@ -310,6 +346,32 @@ class Evaluation(BaseCallback):
             self.swung_up = self.num_timesteps
         return m
 
+    def unmet(self) -> str | None:
+        """The run's last word on its criterion: a line saying what best.zip lacks, or None if it meets it."""
+        best = self.rule.best
+        if best is None:
+            return f"no evaluation ran (one every {self.eval_freq:,} env steps): there is no best.zip, only final.zip"
+        return None if best["beats_paper"] else f"best.zip does not meet the criterion: {self.lacks(best)}"
+
+    def lacks(self, best: dict) -> str:
+        """What the evaluation `best` lacks to beat the paper's DQN (beats_paper_rl and the hold's goals)."""
+        plant = self.env_kwargs["plant"]
+        paper = reported("RL", self.env_kwargs["task"], plant.mass, plant.a, plant.b)
+        if paper is None:
+            return f"the paper reports nothing for this cylinder (m {1e3 * plant.mass:g} g, a {1e3 * plant.a:g} mm)"
+        lacking, settling = [], best["settling_time"]
+        if settling is None:
+            lacking.append(f"it never settles within {SETTLE_BAND:g} rad")
+        elif paper.settling_time is not None and settling > paper.settling_time:
+            lacking.append(f"it settles at {settling:.2f} s, after the paper's DQN ({paper.settling_time:g} s)")
+        if paper.ise is not None and best["ise"] > paper.ise:
+            lacking.append(f"ISE {best['ise']:.4g}, above the paper's DQN's {paper.ise:g}")
+        if self.hold_band and best["error_band"] > self.hold_band:
+            lacking.append(f"error band {best['error_band']:.3g} rad, beyond {1e3 * self.hold_band:g} mrad")
+        if not lacking and self.hold_latency:
+            lacking.append(f"with the sensor {self.hold_latency} step(s) late it does not settle by 3 s")
+        return "; ".join(lacking) or "it does not beat the paper's DQN"
+
     def state(self) -> dict:
         return {**self.rule.state(), "last": self.last, "swung_up": self.swung_up}
 
@@ -361,6 +423,10 @@ class SensorEvaluation(Evaluation):
             "torque_variation": float(np.mean([m["torque_variation"] for m in each])),
             "beats_paper": bool(held and max(settling) <= 3.0),
         }
+
+    def lacks(self, best: dict) -> str:
+        worst = "never" if best["settling_time"] is None else f"at {best['settling_time']:.2f} s"
+        return f"not all {self.env_kwargs['num_envs']} evaluation cylinders settle by 3 s (the last: {worst})"
 
 
 class Checkpoint(BaseCallback):

@@ -410,9 +410,11 @@ def train(
         summary["best_mean_reward"] = log.best_reward
     write_atomic(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=1, default=json_default).encode()))
     best = summary.get("best")
+    unmet = callbacks["evaluation"].unmet() if "evaluation" in callbacks else None  # its own line, the last
     log.say(
         f"stopped after {model.num_timesteps:,} env steps, {log.elapsed:.0f} s: {summary['stopped']}"
         + (f"; best.zip: ISE {best['ise']:.4f} at {best['timesteps']:,} steps" if best else "")
+        + (f"\n{unmet}" if unmet else "")
     )
     return summary
 
