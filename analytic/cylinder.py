@@ -33,8 +33,12 @@ class Bound:
 
     def check(self, name: str, value: object) -> float:
         """`value` as a float, or a ValueError naming `name`, the value, the range and its reason."""
-        real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-        if not (real and math.isfinite(value) and (self.low <= value <= self.high or (self.off and value == 0))):
+        if not (
+            isinstance(value, int | float | np.integer | np.floating)
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and (self.low <= value <= self.high or (self.off and value == 0))
+        ):
             raise ValueError(self.message(name, value))
         return float(value)
 

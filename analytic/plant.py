@@ -32,6 +32,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -125,7 +126,7 @@ class Plant:
     def _derived_bounds(self) -> dict[str, Bound]:
         """The ranges that follow from the cylinder: what its lightest inertia J(0) = I + m b² lets the
         torque and damping do within the steps it is simulated at, and its size the rolling couple's arm."""
-        inertia = self.cylinder.inertia(0.0)
+        inertia = float(self.cylinder.inertia(0.0))  # J(θ) of a float is a float
         here = f"this cylinder's J(0) is {inertia:.3g} kg m^2"
         alpha = 2.0 * MAX_TURN_PER_STEP / CONTROL_PERIOD**2
         return {
@@ -344,7 +345,12 @@ class Plant:
         for k in range(substeps):
             theta, omega, x = self._substep(theta, omega, x, command, state, k * dt, dt)
         end = self._actuator(command, state, duration)
-        return theta.reshape(shape), omega.reshape(shape), x.reshape(shape), tuple(np.reshape(q, shape) for q in end)
+        return (
+            np.reshape(theta, shape),
+            np.reshape(omega, shape),
+            np.reshape(x, shape),
+            tuple(np.reshape(q, shape) for q in end),
+        )
 
     def _actuator(self, command: tuple, state: tuple, t: ArrayLike) -> tuple:
         """The actuator's state t seconds into the step: exact first-order lag, or the slew-limited
@@ -423,7 +429,8 @@ class Plant:
         if not self._rolling:
             return direction
         net = tau - self.cylinder.potential_torque(theta)
-        breaks = abs(net) > self.rolling_resistance * self.mass * self.g
+        # cast: mypy joins abs() of a float | ndarray to object; abs (not np.abs) keeps floats plain floats
+        breaks = cast(ArrayLike, abs(net)) > self.rolling_resistance * self.mass * self.g
         start = ((net > 0.0) * 1.0 - (net < 0.0)) * breaks
         return direction + (omega == 0.0) * start
 

@@ -90,9 +90,15 @@ def reported(method: str, task: str, mass: float = 0.020, a: float = 0.034, b: f
     return Reported(settling, ise, itse, band)
 
 
+def _on_default(method: str, task: str) -> Reported:
+    found = reported(method, task)
+    assert found is not None  # Table 4 reports every task on the default cylinder
+    return found
+
+
 # The paper's results on the default cylinder, by task.
-PAPER_RL: dict[str, Reported] = {task: reported("RL", task) for task in TABLE4}
-PAPER_SU: dict[str, Reported] = {task: reported("SU", task) for task in TABLE4}
+PAPER_RL: dict[str, Reported] = {task: _on_default("RL", task) for task in TABLE4}
+PAPER_SU: dict[str, Reported] = {task: _on_default("SU", task) for task in TABLE4}
 
 
 def beats_paper_rl(task: str, metrics: dict, mass: float = 0.020, a: float = 0.034, b: float = SWEEP_B) -> bool:

@@ -63,10 +63,10 @@ def phase(traj: Trajectory, path: Path, title: str = "") -> Path:
 def training_curve(log_csv: Path, eval_csv: Path, path: Path, title: str = "", window: int = 20) -> Path:
     """The mean reward per step of each training episode, with its moving average over `window`
     episodes (as the paper's Fig. 7), against episodes; below it, the evaluation ISE if any ran."""
-    rows, evals = _read_csv(log_csv), _read_csv(eval_csv)
+    rows, eval_rows = _read_csv(log_csv), _read_csv(eval_csv)
     episode = np.array([int(r["episode"]) for r in rows])
     reward = np.array([float(r["mean_reward"]) for r in rows])
-    evals = [(int(r["timesteps"]), float(r["ise"])) for r in evals]
+    evals = [(int(r["timesteps"]), float(r["ise"])) for r in eval_rows]
     fig, axes = plt.subplots(2 if evals else 1, 1, figsize=(7, 5 if evals else 3.5), constrained_layout=True)
     ax = axes[0] if evals else axes
     ax.plot(episode, reward, lw=0.5, color="0.7", label="episode")
@@ -91,8 +91,8 @@ def training_curves(series: list[tuple[str, list, list]], path: Path, title: str
     """Several training runs' mean reward per step of each episode against env steps, each as its
     moving average over `window` episodes (the paper's Fig. 7 over parameter sets): (label, steps, reward)."""
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    for label, steps, reward in series:
-        steps, reward = np.asarray(steps, float), np.asarray(reward, float)
+    for label, raw_steps, raw_reward in series:
+        steps, reward = np.asarray(raw_steps, float), np.asarray(raw_reward, float)
         if len(reward) >= window:
             smooth = np.convolve(reward, np.ones(window) / window, mode="valid")
             ax.plot(steps[window - 1 :], smooth, lw=1.2, label=label)

@@ -43,7 +43,7 @@ def graded(theta: ArrayLike, omega: ArrayLike, tau: ArrayLike, theta_ref: float,
     tight band (which also wants |ω| < 0.001) is never met, so a hold anywhere within 20 mrad earns
     the same and nothing teaches a smooth policy to centre it."""
     _, terms = normalized(theta, omega, tau, theta_ref, theta0)
-    closeness = 1.0 - abs(theta - theta_ref) / WIDE_BAND
+    closeness = 1.0 - np.abs(theta - theta_ref) / WIDE_BAND
     return _combine(np.where(closeness > 0, 1.0 + closeness, 0.0), terms)
 
 
@@ -63,7 +63,7 @@ def _angle(e: ArrayLike, theta_ref: float, theta0: float) -> ArrayLike:
 
 def _bonus(e: ArrayLike, omega: ArrayLike, tight: float, slow: float, band: float) -> ArrayLike:
     """2 inside the tight band at low speed, 1 inside the wide band, else 0."""
-    return np.where((abs(e) < tight) & (abs(omega) < slow), 2.0, np.where(abs(e) < band, 1.0, 0.0))
+    return np.where((np.abs(e) < tight) & (np.abs(omega) < slow), 2.0, np.where(np.abs(e) < band, 1.0, 0.0))
 
 
 def _combine(bonus: ArrayLike, terms: dict):

@@ -54,6 +54,7 @@ def make_controller(
         raise ValueError(f"controller {name!r} plays torques; with a field the continuous action is its angle")
     if policy == "robust" and name != "dqn":
         raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
+    path: str | Path
     if policy in (None, "robust"):  # the shipped one
         path = shipped_policy(env.task, policy if name == "dqn" else name)
     else:

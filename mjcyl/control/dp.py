@@ -152,7 +152,7 @@ def transition_matrices(
         for q in grid.act:
             state = (np.full_like(theta, q),) if grid.n_act > 1 else None
             t1, w1, _, _ = plant.advance(theta, omega, 0.0, command, state, dt, substeps)
-            index, weight = _bilinear(grid, t1, w1)
+            index, weight = _bilinear(grid, np.asarray(t1), np.asarray(w1))  # arrays already: arrays in, out
             per_act.append(
                 scipy.sparse.csr_matrix((weight.ravel(), (rows, index.ravel())), shape=(theta.size, theta.size))
             )
@@ -255,7 +255,8 @@ class DPController:
         if (lagged or continuous) and plant is None:
             raise ValueError("a DP with actuator lag or continuous torques needs the plant (its τ_max)")
         self.action_type = "continuous" if continuous else "discrete"
-        self.decay = math.exp(-dt / plant.actuator_lag) if lagged else 0.0
+        # lagged implies plant is not None (raised above); the test says so to the type checker
+        self.decay = math.exp(-dt / plant.actuator_lag) if lagged and plant is not None else 0.0
         self.tau_max = plant.tau_max if plant is not None else 0.0
         self.reset()
 
@@ -312,8 +313,8 @@ def cached_solve(
             why = f"DP cache {str(path)!r} is not this table ({error}): solved again and stored over it"
             warnings.warn(why, stacklevel=2)
     solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)
-    meta = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
-    write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(meta)))
+    record = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
+    write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(record)))
     return solution
 
 
@@ -374,7 +375,7 @@ def _bilinear(grid: Grid, theta: np.ndarray, omega: np.ndarray) -> tuple[np.ndar
 def _interpolate(q: np.ndarray, grid: Grid, theta: float, omega: float, act: float = 0.0) -> np.ndarray:
     index, weight = _bilinear(grid, np.array([theta]), np.array([omega]))
     if grid.n_act == 1:
-        flat = q.reshape(q.shape[0], -1)
+        flat: np.ndarray = q.reshape(q.shape[0], -1)
         return flat[:, index[0]] @ weight[0]
     f = (min(max(act, -grid.act_max), grid.act_max) + grid.act_max) / (2 * grid.act_max) * (grid.n_act - 1)
     j0 = min(math.floor(f), grid.n_act - 2)

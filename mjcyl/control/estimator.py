@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from analytic import Plant
+from analytic.cylinder import ArrayLike
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT
 
 SIGMA_TORQUE = 2e-4  # N m: the unmodelled torque per step the filter allows for (a fifth of τ_max)
@@ -57,6 +58,8 @@ class KalmanEstimator:
         """Step the estimate through the plant's map under the torque commanded for this step."""
         f = self._step
         x = self.x
+        if x is None:
+            raise RuntimeError("predict() needs an estimate: call update() with the first measurement before it")
         eps = np.array([1e-6, 1e-5])
         a = np.empty((2, 2))
         for i in range(2):
@@ -102,14 +105,17 @@ class Estimated:
         self.steps = 0
 
     def __call__(self, theta: float, omega: float | None):
-        state = (theta, omega)
+        state: tuple[ArrayLike, ArrayLike | None] = (theta, omega)
         if self.estimator is not None:
             if self.steps == 0 or self.steps >= self.latency:  # a new measurement time, not the held first reading
                 self.estimator.update(theta)
+            assert self.estimator.x is not None  # the first call after reset() (steps == 0) updated it
             theta_hat, omega_hat = self.estimator.x
             state = (float(theta_hat), float(omega_hat) if omega is None else omega)
         for tau in self.pending:  # carry the measured state to now
-            theta_p, omega_p, _, _ = self.plant.advance(*state, 0.0, (tau,), None, CONTROL_DT, ANALYTIC_SUBSTEPS)
+            angle, rate = state
+            assert rate is not None  # θ̇ is measured or estimated: evaluate() gives an angle-only sensor an estimator
+            theta_p, omega_p, _, _ = self.plant.advance(angle, rate, 0.0, (tau,), None, CONTROL_DT, ANALYTIC_SUBSTEPS)
             state = (theta_p, omega_p)
         action = self.controller(*state)
         tau = self.torque_of(action, state[0])

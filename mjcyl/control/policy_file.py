@@ -113,6 +113,7 @@ def read_policy(path: str | Path) -> SafePolicy:
     path = Path(path)
     name = repr(str(path))
     spec, weights = _read(path)
+    assert weights is not None  # _read(weights=True) returns policy.pth's bytes
     _check_weight_records(weights, name)
     try:
         state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
@@ -145,6 +146,7 @@ def parameter_count(spec: PolicyFile) -> int:
 
     arch = spec.net_arch
     if spec.algo == "dqn":
+        assert isinstance(arch, tuple)  # policy_spec: a DQN's net_arch is one list of widths
         return mlp(features, arch, spec.n_actions)
     pi, other = (arch, arch) if isinstance(arch, tuple) else (arch["pi"], arch["qf" if "qf" in arch else "vf"])
     last_pi = pi[-1] if pi else features
@@ -280,12 +282,13 @@ def policy_spec(data: dict) -> PolicyFile:
 def build_q_network(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn.Module:
     """SB3's QNetwork of that shape with the file's online-network weights, for inference (without
     `weights`, as initialized)."""
-    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
     from stable_baselines3.dqn.policies import QNetwork
 
     from mjcyl.training.features import TaskScaling
 
     space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
+    extractor: BaseFeaturesExtractor
     if spec.features == "task_scaling":
         extractor = TaskScaling(space, **spec.features_kwargs)
     else:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import warnings
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -20,10 +21,18 @@ import torch
 from mjcyl.control.dp import ACTIONS
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy, read_spec
 
+if TYPE_CHECKING:  # stable-baselines3 is imported when a policy is loaded, not with this module
+    from stable_baselines3.common.policies import BaseModel
+
 ALGORITHMS = ("dqn", "sac", "td3", "ppo")
 CONTINUOUS = ("sac", "td3", "ppo")  # actions: a torque in τ_max, Box(−1, 1)
 # Loaded over what a policy zip says about training, so loading sets up no replay buffer.
-INFERENCE_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "n_steps": 1, "buffer_size": 1}
+INFERENCE_ONLY: dict[str, object] = {
+    "replay_buffer_class": None,
+    "replay_buffer_kwargs": {},
+    "n_steps": 1,
+    "buffer_size": 1,
+}
 
 # mjcyl/policies/<task>.zip (the ideal plant's DQN), <task>-robust.zip (the lab's DQN), <task>-<algo>.zip
 SHIPPED = (None, "robust", *CONTINUOUS)
@@ -67,7 +76,7 @@ class _Trained:
     observation) (θ, ω, θ_ref, the torque of its own last action in τ_max, 0 at the start), which
     it follows itself."""
 
-    def __init__(self, model, network: torch.nn.Module, theta_ref: float, path: Path | None) -> None:
+    def __init__(self, model, network: BaseModel, theta_ref: float, path: Path | None) -> None:
         self.model, self.theta_ref, self.path = model, float(theta_ref), path
         self.meta = getattr(model, "mjcyl", None) or {}
         inputs = network.observation_space.shape

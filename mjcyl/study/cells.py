@@ -65,6 +65,7 @@ def run_cell(cell: Cell) -> dict:
     with tempfile.TemporaryDirectory(prefix=f"mjcyl-{cell.key}-") as scratch:
         policy = None
         if cell.method == "dqn":
+            assert cell.train_backend is not None and cell.seed is not None  # Cell: a dqn cell has both
             run = Path(scratch) / "run"
             summary = train(
                 cell.task,
@@ -128,7 +129,8 @@ def store_cell(out: Path, result: dict) -> Path:
         for name, values in traj.items()
     }
     if arrays:
-        write_atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))
+        # ignore: mypy matches **dict[str, ndarray] to numpy's allow_pickle: bool (keys are never that name)
+        write_atomic(path.with_suffix(".npz"), lambda f: np.savez_compressed(f, **arrays))  # type: ignore[arg-type]
     if "policy_zip" in result:
         write_atomic(path.with_suffix(".zip"), lambda f: f.write(result["policy_zip"]))
     record = {k: v for k, v in result.items() if k not in ("trajectories", "policy_zip")}
@@ -206,6 +208,7 @@ def _check_study_record(record: dict, cell: Cell) -> None:
     if cell.method == "dqn":
         training = record.get("training")
         _check_fields(training, TRAINING_FIELDS, "training")
+        assert isinstance(training, dict)  # _check_fields raised otherwise
         _check_fields(training["curve"], dict.fromkeys(("timesteps", "mean_reward"), (list,)), "training curve")
         if training["best"] is not None:
             _check_fields(training["best"], {"timesteps": NUMBER}, "best evaluation")
@@ -218,7 +221,7 @@ def _read_trajectories(path: Path, evaluations: dict) -> dict:
         return {}
     if not path.is_file():
         raise ValueError(f"its trajectories {path.name} are missing")
-    members = {
+    members: dict[str, tuple[tuple[int, ...], str, int]] = {
         f"{backend}_{name}": ((metrics["steps"] + (name != "tau"),), "f", 8)
         for backend, metrics in evaluations.items()
         for name in TRAJECTORY_FIELDS

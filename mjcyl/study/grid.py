@@ -52,6 +52,7 @@ class Cell:
             f"b{_num(1e3 * self.b)}",
         ]
         if self.method == "dqn":
+            assert self.train_backend is not None  # __post_init__: a dqn cell has one
             parts += [self.train_backend, f"s{self.seed}"]
             if self.timesteps is not None:
                 parts.append(f"t{self.timesteps}")
@@ -96,12 +97,12 @@ def study_grid(grid: str = "full", seeds: int = 3) -> list[Cell]:
     combos += [(task, params) for task in SWEEP_TASKS for params in sweep if params != DEFAULT]
     cells = []
     for task, (m_g, a_mm) in combos:
-        cylinder = {"mass": m_g / 1e3, "a": a_mm / 1e3}
-        cells += [Cell("su", task, **cylinder), Cell("dp", task, **cylinder)]
+        mass, a = m_g / 1e3, a_mm / 1e3
+        cells += [Cell("su", task, mass, a), Cell("dp", task, mass, a)]
         for backend in BACKENDS:
             if grid != "full" and backend == "mujoco" and (task, (m_g, a_mm)) != QUICK_MUJOCO_TRAINING:
                 continue
-            cells += [Cell("dqn", task, **cylinder, train_backend=backend, seed=s) for s in range(seeds)]
+            cells += [Cell("dqn", task, mass, a, train_backend=backend, seed=s) for s in range(seeds)]
     return cells
 
 

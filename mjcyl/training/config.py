@@ -118,7 +118,7 @@ class TrainConfig:
     def override(self, assignments: list[str]) -> TrainConfig:
         """This config with "name=value" strings applied (the CLI's --set), each value read as the
         type the field has here: "inputs=scaled", "gamma=0.995", "net_arch=64,64", "tau=1"."""
-        changes = {}
+        changes: dict[str, object] = {}
         for item in assignments:
             name, sep, text = item.partition("=")
             if not sep or name not in self.__dataclass_fields__ or name == "name":

@@ -35,7 +35,7 @@ from __future__ import annotations
 import io
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
@@ -172,7 +172,12 @@ class ActorEpisodes:
     @property
     def segments(self) -> list[tuple[int, int] | int]:
         """The parts of `weights`, in order: each layer's matrix shape, then its bias's length."""
-        return [part for layer in self.layers for part in (tuple(layer.weight.shape), layer.bias.numel())]
+        return [
+            part
+            for layer in self.layers
+            # cast: torch.Size is typed tuple[int, ...]; a Linear's weight is a matrix (out_features, in_features)
+            for part in (cast(tuple[int, int], tuple(layer.weight.shape)), layer.bias.numel())
+        ]
 
     @property
     def weights(self) -> np.ndarray:

@@ -28,6 +28,9 @@ class TaskScaling(BaseFeaturesExtractor):
 
     Fixed constants, not running statistics, so the saved policy needs nothing else to be played."""
 
+    center: torch.Tensor  # buffers, registered in __init__ (nn.Module's __getattr__ is typed Tensor | Module)
+    scale: torch.Tensor
+
     def __init__(
         self,
         observation_space: gym.spaces.Box,

@@ -72,6 +72,7 @@ class SearchTD3(TD3):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         actor_losses, critic_losses = [], []
+        assert self.replay_buffer is not None  # SB3's _setup_model() made it, before any train()
         for _ in range(gradient_steps):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
@@ -84,6 +85,7 @@ class SearchTD3(TD3):
                 next_q, _ = torch.min(next_q, dim=1, keepdim=True)
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             critic_loss = sum(F.mse_loss(q, target_q) for q in self.critic(data.observations, data.actions))
+            assert isinstance(critic_loss, torch.Tensor)  # a sum over n_critics >= 1 Q-networks, not sum()'s 0
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
