@@ -142,7 +142,7 @@ def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
     import torch
 
-    from mjcyl.control import NATIVE_ACTION_TYPE, DPController, make_controller
+    from mjcyl.control import NATIVE_ACTION_TYPE, Controller, DPController, make_controller
     from mjcyl.control.dp import cached_solve
     from mjcyl.control.estimator import Estimated, torque_of
     from mjcyl.env import EllipticCylinderEnv
@@ -150,6 +150,7 @@ def run_case(case: Case) -> dict:
     from mjcyl.wrappers import sensed
 
     torch.set_num_threads(1)
+    controller: Controller
     if case.controller == "oracle":
         plant = case.true_plant()  # an oracle's case holds no lag: Case.oracle()
         env = EllipticCylinderEnv(task=case.task, backend=case.backend, plant=plant)
@@ -252,7 +253,10 @@ def robustness(
     if policy is not None and not Path(policy).is_file():
         raise FileNotFoundError(f"policy file {str(policy)!r} not found")
     sweeps = SWEEPS if sweeps is None else sweeps
-    common = {"policy": None if policy is None else str(policy), "policy_sha256": policy_digest(policy)}
+    common: dict[str, str | bool | None] = {
+        "policy": None if policy is None else str(policy),
+        "policy_sha256": policy_digest(policy),
+    }
     common["predict"] = predict
     points = [
         (axis, value, sweep_case(controller, task, backend, axis, value, **common))

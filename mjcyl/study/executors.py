@@ -24,31 +24,36 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mjcyl.study.cells import is_done, mark_interrupted, record_run, run_cell, run_entry, store_cell
 from mjcyl.study.grid import Cell
 
+if TYPE_CHECKING:
+    from mjcyl.robustness import Case
+
 try:
     import fcntl
 except ImportError:  # Windows: no flock; a run there takes any other run's scratch for a dead one's
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]  # the module or None: each use checks first
 
 EXECUTORS = ("local", "ray")
 SCRATCH = ".scratch"  # in the study's folder: each run's lock, and its local workers' temporary folders
+# what _local and _ray yield: each cell as it finishes, with its result or the exception it raised
+Outcomes = Generator[tuple["Cell | Case", "dict | BaseException"], None, None]
 
 
 def run_cells(
-    cells: list[Cell],
+    cells: list[Cell] | list[Case],
     out: Path,
     executor: str = "local",
     workers: int = 1,
     address: str | None = None,
     progress: bool = True,
-    work: Callable[[Cell], dict] = run_cell,
+    work: Callable[[Cell], dict] | Callable[[Case], dict] = run_cell,
     desc: str = "reproduce",
     describe: Callable[[Any], str] | None = None,
 ) -> dict:
@@ -67,7 +72,8 @@ def run_cells(
     locks = out.resolve() / SCRATCH
     _sweep(locks)  # what runs killed outright left
     mark_interrupted(out, lambda run: isinstance(run, str) and _held(locks / f"{run}.lock"))
-    todo = [cell for cell in cells if not is_done(out, cell)]
+    # is_done reads a robustness Case's record too (cells._read_cell), though annotated for a Cell
+    todo = [cell for cell in cells if not is_done(out, cell)]  # type: ignore[arg-type]
     todo.sort(key=lambda cell: cell.cost, reverse=True)  # long cells first: the pool ends with short ones
     counts: dict = {"run": len(todo), "skipped": len(cells) - len(todo), "failed": []}
     if not todo:
@@ -147,7 +153,7 @@ def duration(seconds: float) -> str:
     return f"about {seconds / 60:.0f} min" if seconds >= 90 else f"about {seconds:.0f} s"
 
 
-def _local(cells: list[Cell], workers: int, address: str | None, work, scratch: Path | None) -> Iterator[tuple]:
+def _local(cells: list[Cell | Case], workers: int, address: str | None, work, scratch: Path | None) -> Outcomes:
     # spawn, not fork: workers start clean (no copied torch threads or GL state)
     context = multiprocessing.get_context("spawn")
     if scratch is not None:
@@ -167,7 +173,7 @@ def _local(cells: list[Cell], workers: int, address: str | None, work, scratch: 
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ray(cells: list[Cell], workers: int, address: str | None, work, scratch: Path | None) -> Iterator[tuple]:
+def _ray(cells: list[Cell | Case], workers: int, address: str | None, work, scratch: Path | None) -> Outcomes:
     try:
         import ray
     except ImportError:

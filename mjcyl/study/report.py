@@ -298,7 +298,8 @@ def _transfer(results: Results) -> str:
 
 def _verdict(results: Results) -> str:
     """Where our controllers beat the paper's, and where not, cell by cell (ISE lower, settling sooner)."""
-    wins, losses = [], []
+    wins: list[str] = []
+    losses: list[str] = []
     for backend in BACKENDS:
         for task in ALL_TASKS:
             for params in results.params(task):

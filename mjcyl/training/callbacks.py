@@ -14,9 +14,11 @@ import shutil
 import time
 from collections import deque
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from mjcyl.control.trained import make_policy_controller, policy_actions
 from mjcyl.env import EllipticCylinderEnv
@@ -24,6 +26,9 @@ from mjcyl.files import replacing, sign, signed, write_atomic
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.paper import beats_paper_rl, reported
 from mjcyl.rollout import rollout
+
+if TYPE_CHECKING:
+    from tqdm.auto import tqdm
 
 EVAL_COLUMNS = ("ise", "itse", "settling_time", "error_band", "torque_variation", "beats_paper")
 LOG_COLUMNS = ("episode", "timesteps", "wall_s", "return", "mean_reward", "length", "epsilon", *EVAL_COLUMNS)
@@ -91,7 +96,7 @@ class EpisodeLog(BaseCallback):
         self.pending_eval: dict | None = None
         self.elapsed = 0.0  # wall seconds of training, over resumes
         self._recent: deque[float] = deque(maxlen=20)
-        self._bar = None  # the progress bar, from the start of training until close()
+        self._bar: tqdm | None = None  # the progress bar, from the start of training until close()
         self.rule: StoppingRule | None = None  # the evaluations' rule (follow()): the bar says where it stands
         self.eval_freq = 0
 
@@ -159,6 +164,7 @@ class EpisodeLog(BaseCallback):
             self._return[i], self._length[i] = 0.0, 0
         if ended.size:
             self._file.flush()  # whole rows on disk, so a checkpoint never names rows that were lost
+        assert self._bar is not None  # _on_training_start made it; close() comes after the last step
         self._bar.update(self.num_timesteps - self._bar.n)
         self._bar.set_postfix_str(self._postfix(), refresh=False)
         return True
@@ -232,6 +238,7 @@ class StoppingRule:
         if new_best:
             self.best = dict(metrics)
         if self.patience >= 0 and self.criterion is not None and self.stale > self.patience:
+            assert self.best is not None  # the first update made it
             by = f" by more than {100 * self.min_gain:g} %" if self.min_gain else ""
             self.stopped = (
                 f"the paper was beaten at {self.criterion['timesteps']:,} steps, and none of the {self.stale} "
@@ -282,7 +289,10 @@ class Evaluation(BaseCallback):
     def handing_over(self) -> bool:
         """With `handover` (settle_by, after): `after` env steps have passed since the first evaluation
         that settled by settle_by, so training stops here for its next phase (mjcyl.training.es)."""
-        return self.swung_up is not None and self.num_timesteps >= self.swung_up + self.handover[1]
+        if self.swung_up is None:
+            return False
+        assert self.handover is not None  # record sets swung_up only with a handover
+        return self.num_timesteps >= self.swung_up + self.handover[1]
 
     @property
     def best(self) -> dict | None:
@@ -399,16 +409,17 @@ class SensorEvaluation(Evaluation):
 
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
-        theta, tau = [info["theta"]], []
+        theta_rows: list[np.ndarray] = [info["theta"]]
+        tau_rows: list[np.ndarray] = []
         continuous = env.action_type == "continuous"
         for _ in range(env.episode_steps):
             actions = policy_actions(self.model, obs)
             if continuous:  # in τ_max: each cylinder's own
                 actions = (actions * env.plant.tau_max).reshape(env.num_envs, 1)
             obs, _, _, _, info = env.step(actions)
-            theta.append(info["theta"])
-            tau.append(info["tau"])
-        theta, tau = np.array(theta), np.array(tau)
+            theta_rows.append(info["theta"])
+            tau_rows.append(info["tau"])
+        theta, tau = np.array(theta_rows), np.array(tau_rows)
         each = [
             episode_metrics(theta[:, i], tau[:, i], env.theta_ref, env.theta0, CONTROL_DT, env.plants[i].tau_max)
             for i in range(env.num_envs)
@@ -453,7 +464,7 @@ class Checkpoint(BaseCallback):
         try:
             folder.mkdir(parents=True, exist_ok=True)
             self.model.save(folder / "model.zip")
-            if replay and hasattr(self.model, "replay_buffer"):  # off-policy; PPO's rollout starts afresh
+            if replay and isinstance(self.model, OffPolicyAlgorithm):  # PPO's rollout starts afresh
                 self.model.save_replay_buffer(folder / "replay.pkl")
             for name, part in self.parts.items():  # plain arrays (np.load reads them without pickle)
                 if hasattr(part, "arrays"):

@@ -15,6 +15,7 @@ import platform
 import secrets
 import time
 from pathlib import Path
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -22,6 +23,7 @@ import torch
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecMonitor
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from analytic import Plant
 from mjcyl.control.dp import speed_scale
@@ -62,7 +64,7 @@ class TorqueUnits(VecEnvWrapper):
             return self.venv.env.plant.tau_max  # each env's this episode (an array with ranges)
         return np.array(self.venv.get_attr("tau_max"))
 
-    def reset(self) -> np.ndarray:
+    def reset(self) -> VecEnvObs:
         self.last[:] = 0.0
         return self.venv.reset()
 
@@ -90,7 +92,8 @@ def starts(config: TrainConfig, task: str, plant: Plant) -> Starts | None:
     spec = get_task(task)
     lo = min(spec.theta0, spec.theta_ref) - config.explore_margin
     hi = max(spec.theta0, spec.theta_ref) + config.explore_margin
-    energy_max = plant.cylinder.potential_energy(math.pi / 2) + plant.tau_max * math.pi / 2
+    # a float: one θ, on one cylinder (potential_energy takes arrays too)
+    energy_max = cast(float, plant.cylinder.potential_energy(math.pi / 2)) + plant.tau_max * math.pi / 2
     return Starts(lo, hi, energy_max, p_task=1.0 - config.explore_fraction)
 
 
@@ -206,6 +209,7 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
         "gradient_steps": config.gradient_steps,
         "n_steps": config.n_steps,
     }
+    specific: dict[str, Any]  # keyword arguments of the algorithm's class
     if config.algo == "ppo":
         policy_kwargs["log_std_init"] = config.log_std_init
         specific = {
@@ -285,8 +289,10 @@ def train(
             "delete the folder to start it again, or give another --out"
         )
     if not resume and started:
-        how = "pass --resume to continue it" if (out / "checkpoint" / "checkpoint.json").is_file() else (
-            "it has no checkpoint to resume (it stopped before its first one): delete the folder"
+        how = (
+            "pass --resume to continue it"
+            if (out / "checkpoint" / "checkpoint.json").is_file()
+            else ("it has no checkpoint to resume (it stopped before its first one): delete the folder")
         )
         raise FileExistsError(f"{str(out)!r} already holds a run; {how}, or give another --out")
     if checkpoint is not None:
@@ -371,12 +377,15 @@ def train(
             )
     finally:
         log.close()  # the bar's line ends before anything else is printed, also when learn() raised
-    evaluation = callbacks.get("evaluation")
-    if config.es_directions and (in_es or evaluation.swung_up is not None):
-        how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
-        log.say(f"evolution strategies on the actor {how}")
-        resumed = checkpoint if in_es else None
-        es.polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
+    evaluation: Evaluation | None = callbacks.get("evaluation")
+    if config.es_directions:
+        if evaluation is None:  # select "reward" runs no evaluations
+            raise ValueError("es_directions needs select 'metrics': ES keeps best.zip by the evaluations")
+        if in_es or evaluation.swung_up is not None:
+            how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
+            log.say(f"evolution strategies on the actor {how}")
+            resumed = checkpoint if in_es else None
+            es.polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()
