@@ -12,6 +12,9 @@ controller acts on what the sensor gives (without a sensor wrapper: the true sta
 - `AngleOnly`: the sensor gives θ and θ_ref only; θ̇ must be estimated.
 - `RandomPlant`: at each reset, plant values drawn uniformly from ranges (mass, a, tau_max, viscous,
   ...), passed to the env as `reset(options={"parameters": ...})`.
+
+Each records its arguments (`gymnasium.utils.RecordConstructorArgs`), so `gym.make(env.spec)` builds
+the same stack again, and Gymnasium's `check_env` passes over any stack of them.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import RecordConstructorArgs
 from gymnasium.wrappers import DelayObservation
 
 from analytic import Plant
@@ -31,14 +35,15 @@ def measured(info: dict) -> tuple[float, float | None]:
     return info.get("measured", (info["theta"], info["omega"]))
 
 
-class SensorNoise(gym.Wrapper):
+class SensorNoise(gym.Wrapper, RecordConstructorArgs):
     """Adds N(0, sigma_theta²) to θ and N(0, sigma_omega²) to θ̇ of each observation."""
 
     def __init__(self, env: gym.Env, sigma_theta: float, sigma_omega: float) -> None:
         for name, value in (("sigma_theta", sigma_theta), ("sigma_omega", sigma_omega)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        super().__init__(env)
+        RecordConstructorArgs.__init__(self, sigma_theta=sigma_theta, sigma_omega=sigma_omega)  # gym.make(spec)
+        gym.Wrapper.__init__(self, env)
         self.sigma = (float(sigma_theta), float(sigma_omega))
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -69,13 +74,14 @@ class Latency(DelayObservation):
                 f"latency must be an integer from 0 to {MAX_LATENCY} control steps of 10 ms (a reading a second "
                 f"old is no sensor for a swing-up of 0.7 s), got {steps!r}"
             )
+        RecordConstructorArgs.__init__(self, steps=steps)  # first: DelayObservation would record `delay`
         super().__init__(env, delay=int(steps))
         self._readings: deque = deque()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         observation, info = self.env.reset(seed=seed, options=options)
         self.observation_queue.clear()
-        self.observation_queue.extend([observation] * self.delay)
+        self.observation_queue.extend(observation.copy() for _ in range(self.delay))  # each step its own array
         self._readings.clear()
         self._readings.extend([measured(info)] * self.delay)
         return self.observation(observation), self._delay_reading(info)
@@ -90,11 +96,12 @@ class Latency(DelayObservation):
         return info
 
 
-class AngleOnly(gym.ObservationWrapper):
+class AngleOnly(gym.ObservationWrapper, RecordConstructorArgs):
     """Observations [θ, θ_ref] (float32): the angle sensor alone."""
 
     def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
+        RecordConstructorArgs.__init__(self)
+        gym.ObservationWrapper.__init__(self, env)
         big = np.finfo(np.float32).max
         self.observation_space = gym.spaces.Box(-big, big, shape=(2,), dtype=np.float32)
 
@@ -115,14 +122,15 @@ class AngleOnly(gym.ObservationWrapper):
         return info
 
 
-class RandomPlant(gym.Wrapper):
+class RandomPlant(gym.Wrapper, RecordConstructorArgs):
     """At each reset, every plant value in `ranges` ({name: (low, high)}, SI units) drawn uniformly
     from the env's generator; the others are the env's. Values a reset's own options name win."""
 
     def __init__(self, env: gym.Env, ranges: dict[str, tuple[float, float]]) -> None:
-        ranges = check_ranges(ranges, env.unwrapped.base_plant)
-        super().__init__(env)
-        self.ranges = dict(ranges)
+        checked = check_ranges(ranges, env.unwrapped.base_plant)
+        RecordConstructorArgs.__init__(self, ranges=checked)
+        gym.Wrapper.__init__(self, env)
+        self.ranges = dict(checked)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:  # seed the env's generator first: the draw comes from it
