@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -12,6 +13,7 @@ from analytic import Plant
 from analytic.cylinder import Bound
 from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
+from mjcyl.rewards import ArrayLike
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -56,7 +58,20 @@ class EllipticCylinderEnv(gym.Env):
     the task's start angle. `reward="basic"` (eq. 1): 2 if |e| < 0.01 and |θ̇| < 1; 1 if |e| < 0.05;
     else −(e² + 0.1 θ̇² + 0.001 τ²). `reward="graded"`: eq. 2, but 2 − |e|/0.02 for |e| < 0.02 at
     any speed (a hold that pays more the closer it is). `reward="ise"`: eq. 2's angle term alone,
-    everywhere. `info` holds each term: reward_bonus, reward_angle, reward_velocity, reward_torque.
+    everywhere. `reward_floor` (default −inf: none) raises every step's reward to at least it.
+    Each reward is at most its value at the target at rest (2; "ise": 0), and unbounded below (θ is
+    unwrapped, and θ̇ is free) unless `reward_floor` bounds it.
+    The step that breaks the contact (Episode End) adds `reward_charge` = n · r_worst − k · r_best
+    (k: the steps taken, n: `episode_steps`), so that the return of a cut episode is n · r_worst less
+    how far each of its steps fell short of the best: below every full episode's, whose steps each
+    earn at least r_worst. (Charging only the n − k steps left would not do that, and near the time
+    limit would charge next to nothing where training bootstraps past it: n · r_worst is below the
+    discounted worst future r_worst / (1 − γ) for γ ≤ 1 − 1/n.) r_worst is
+    `reward_floor` where it is finite (exactly the least reward then); without a floor, no reward
+    has a least value, and r_worst is the lesser of that step's penalty (the "otherwise" branch:
+    the broken state held) and the penalty of standing at θ0 under full torque (so a cut episode
+    never beats one that never moves).
+    `info` holds each term: reward_bonus, reward_angle, reward_velocity, reward_torque, reward_charge.
 
     ## Starting State
     The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
@@ -69,11 +84,16 @@ class EllipticCylinderEnv(gym.Env):
     model then (about 3 ms: `python scripts/bench_env.py`), the analytic backend just swaps the plant.
 
     ## Episode End
-    Truncated after `episode_steps` (2048 = 20.48 s); never terminated. A non-finite state or
-    observation, or |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
-    The analytic backend describes rolling only: when the normal force would be negative
-    ("airborne") or the friction force beyond μ N ("slipping") at the end of a step, it truncates
-    with that in `info["contact"]` (reset before stepping on); MuJoCo simulates on and says the same.
+    Truncated after `episode_steps` (2048 = 20.48 s). A non-finite state or observation, or
+    |θ̇| > 1000 rad/s, truncates at once with `info["diverged"] = True`; reset before stepping on.
+    Terminated (a failure: there is no state after it to value) at the step where the contact
+    breaks, on both backends: `info["contact"]` says how, "airborne" or "slipping", and the step's
+    reward carries the charge of Rewards. The analytic backend describes rolling only, and calls
+    the contact broken where, at the end of the step or (fast, past the plant's safe speed) at any
+    1 ms substep, the normal force would be negative ("airborne") or the friction force beyond μ N
+    ("slipping"); MuJoCo, where its center rises 10 µm off the plane or its contact point slides
+    5 µm within a step (plus the creep rolling resistance brings) or its friction is at the cone's
+    edge (mjcyl.backends). Reset before stepping on.
 
     ## Info
     theta, omega (float64), tau (N m commanded; with a field, its torque at the start of the step),
@@ -81,7 +101,8 @@ class EllipticCylinderEnv(gym.Env):
     or a field),
     x, z (center in m: x the horizontal travel since reset, z the height above the plane), time (s),
     normal_force and friction_force (N, the plane's force on the cylinder, friction along +x),
-    contact ("rolling" | "slipping" | "airborne"), diverged, the reward terms, and for MuJoCo
+    contact ("rolling" | "slipping" | "airborne"), diverged, the reward terms (reward_charge: 0 but
+    where the contact broke), and for MuJoCo
     `penetration` (m) and `slip` (m: x minus the rolled distance ∫h dθ since reset).
 
     ## Arguments
@@ -92,7 +113,7 @@ class EllipticCylinderEnv(gym.Env):
     actuation ("torque" | "field"), magnet_angle (rad); reward
     ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
     "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override
-    the task's), episode_steps (2048), width and height (pixels of the picture, 640 x 480).
+    the task's), episode_steps (2048), reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
@@ -108,6 +129,7 @@ class EllipticCylinderEnv(gym.Env):
         theta0: float | None = None,
         theta_ref: float | None = None,
         episode_steps: int = EPISODE_STEPS,
+        reward_floor: float = -math.inf,
         width: int = 640,
         height: int = 480,
         **parameters,
@@ -124,6 +146,7 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None, 'rgb_array']")
         if not (isinstance(episode_steps, int) and episode_steps > 0):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
+        self.reward_floor = check_floor(reward_floor)
         self.theta0 = ANGLE.check("theta0", spec.theta0 if theta0 is None else theta0)
         self.theta_ref = ANGLE.check("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
         if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
@@ -153,7 +176,7 @@ class EllipticCylinderEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
         self._steps = 0
         self._diverged = False
-        self._broken = None  # the analytic model's contact label once it stopped holding
+        self._broken = None  # how the contact broke, once it did
         self._obs = self._observation()
 
     # -- Gymnasium API -----------------------------------------------------------------------
@@ -178,7 +201,7 @@ class EllipticCylinderEnv(gym.Env):
         if self._diverged:
             raise RuntimeError("the episode diverged; call reset() before step()")
         if self._broken:
-            raise RuntimeError(f"the rolling model stopped holding ({self._broken}); call reset() before step()")
+            raise RuntimeError(f"the contact broke ({self._broken}): the episode ended; call reset() before step()")
         command, tau = self.command(action)
         self.backend.step(command)
         self._tau = tau
@@ -197,10 +220,14 @@ class EllipticCylinderEnv(gym.Env):
             self._diverged = truncated = True
         info = self._info(tau)
         info.update({name: float(value) for name, value in terms.items()})
-        if info.get("contact", "rolling") != "rolling" and self.backend.name == "analytic":
+        terminated = info.get("contact", "rolling") != "rolling"  # no contact label once diverged
+        charge = 0.0
+        if terminated:
             self._broken = info["contact"]
-            truncated = True
-        return self._obs.copy(), float(reward), False, truncated, info
+            penalty = terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
+            charge = float(self.contact_charge(penalty, self._steps, self.tau_max))
+        info["reward_charge"] = charge
+        return self._obs.copy(), float(max(reward, self.reward_floor)) + charge, terminated, truncated, info
 
     def render(self):
         """rgb_array: the cylinder seen along its axis, an (height, width, 3) uint8 array (mjcyl.render)."""
@@ -218,6 +245,13 @@ class EllipticCylinderEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    def contact_charge(self, penalty: float, steps: int, tau_max: float) -> float:
+        """What a step that breaks the contact adds to its reward (Rewards), after `steps` steps, where
+        its penalty (the reward's "otherwise" branch) is `penalty`: floats, or arrays (the vector env's)."""
+        return contact_charge(
+            self._reward, self.theta_ref, self.theta0, self.reward_floor, self.episode_steps, penalty, steps, tau_max
+        )
 
     # -- helpers -----------------------------------------------------------------------------
     def _episode_plant(self, parameters: dict) -> Plant:
@@ -282,6 +316,35 @@ class EllipticCylinderEnv(gym.Env):
                 **b.diagnostics(),
             )
         return info
+
+
+def check_floor(reward_floor: float) -> float:
+    """A reward floor: a number below +inf (−inf: none)."""
+    number = isinstance(reward_floor, int | float) and not isinstance(reward_floor, bool)
+    if not (number and not math.isnan(reward_floor) and reward_floor < math.inf):
+        raise ValueError(f"reward_floor must be a number below inf (-inf: none), got {reward_floor!r}")
+    return float(reward_floor)
+
+
+def contact_charge(
+    reward: Callable,
+    theta_ref: float,
+    theta0: float,
+    floor: float,
+    episode_steps: int,
+    penalty: ArrayLike,
+    steps: ArrayLike,
+    tau_max: ArrayLike,
+) -> ArrayLike:
+    """n · r_worst − k · r_best (the env's Rewards): with it the return of an episode cut at step k is at most
+    n · r_worst less each step's shortfall from r_best. Floats or arrays (one env, or the vector env's)."""
+    best = max(float(reward(theta_ref, 0.0, 0.0, theta_ref, theta0)[0]), floor)  # each reward's greatest
+    if math.isfinite(floor):
+        worst = floor
+    else:  # unbounded below: the broken state held, and never above standing still at the start
+        start = reward(theta0, 0.0, tau_max, theta_ref, theta0)[1]
+        worst = np.minimum(penalty, start["reward_angle"] + start["reward_velocity"] + start["reward_torque"])
+    return episode_steps * worst - steps * best
 
 
 def make_plant(plant: Plant | None = None, **parameters) -> Plant:

@@ -18,7 +18,13 @@ METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effo
 
 
 def episode_metrics(
-    theta: np.ndarray, tau: np.ndarray, theta_ref: float, theta0: float, dt: float, tau_max: float
+    theta: np.ndarray,
+    tau: np.ndarray,
+    theta_ref: float,
+    theta0: float,
+    dt: float,
+    tau_max: float,
+    episode_steps: int | None = None,
 ) -> dict:
     """ISE, ITSE, settling time, error band, overshoot, control effort, torque switches and variation.
 
@@ -33,6 +39,12 @@ def episode_metrics(
     - effort = Σ |τ| Δt [N m s]; switches: how often sign(τ) changes between consecutive steps.
     - torque_variation = Σ |τ(n+1) − τ(n)| / τ_max: the torque's total variation in units of the
       limit (a bang-bang switch from −τ_max to +τ_max adds 2; a smooth hold adds next to nothing).
+
+    An episode cut short (fewer than `episode_steps` torques: its contact broke, or it diverged) is
+    charged as the env's reward charges it, so that ending it early never scores better than never
+    moving: its ISE and ITSE add those of standing at e_w for the whole episode (n = 0 … episode_steps),
+    e_w the farther from the target of where it ended and of the start, its error band is at least
+    |e_w|, and it never settled.
     """
     theta = np.asarray(theta, dtype=np.float64)
     tau = np.asarray(tau, dtype=np.float64)
@@ -49,13 +61,24 @@ def episode_metrics(
         settling = None
     else:
         settling = float(t[outside[-1] + 1])
+    ise, itse, band = (
+        float(np.sum(e * e) * dt),
+        float(np.sum(t * e * e) * dt),
+        float(np.max(np.abs(e[t >= t[-1] - ERROR_BAND_WINDOW - 1e-9 * dt]))),
+    )
+    if episode_steps is not None and tau.size < episode_steps:  # cut short: charged
+        worst = float(max(abs(e[-1]), abs(theta0 - theta_ref)))
+        whole = dt * np.arange(episode_steps + 1)
+        ise += worst**2 * dt * whole.size
+        itse += worst**2 * dt * float(whole.sum())
+        band, settling = max(band, worst), None
     direction = math.copysign(1.0, theta_ref - theta0) if theta_ref != theta0 else 0.0
     sign = np.sign(tau)
     return {
-        "ise": float(np.sum(e * e) * dt),
-        "itse": float(np.sum(t * e * e) * dt),
+        "ise": ise,
+        "itse": itse,
         "settling_time": settling,
-        "error_band": float(np.max(np.abs(e[t >= t[-1] - ERROR_BAND_WINDOW - 1e-9 * dt]))),
+        "error_band": band,
         "overshoot": float(max(0.0, np.max(direction * e))),
         "effort": float(np.sum(np.abs(tau)) * dt),
         "switches": int(np.count_nonzero(sign[1:] != sign[:-1])),

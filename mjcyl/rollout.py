@@ -14,7 +14,8 @@ __all__ = ["Trajectory", "rollout"]
 
 
 def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None = 0) -> Trajectory:
-    """One whole episode (env.episode_steps steps, or until it diverges) from the env's start state.
+    """One whole episode (env.episode_steps steps, or until it diverges or its contact breaks) from the
+    env's start state.
     The controller acts on what the sensor measured (`mjcyl.wrappers`: noise, latency; the true
     state where the env has no sensor wrapper); the trajectory is the true one."""
     base = env.unwrapped
@@ -24,8 +25,8 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
     controller.reset()
     theta, omega, tau, infos = [info["theta"]], [info["omega"]], [], []
     x, z = [info["x"]], [info["z"]]
-    truncated = False
-    while not truncated:
+    ended = False
+    while not ended:
         reading = measured(info)
         if reading[1] is None and not getattr(controller, "estimates", False):
             raise ValueError(
@@ -35,7 +36,8 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         action = controller(*reading)
         if base.action_type == "continuous":
             action = np.array([action], dtype=np.float32)
-        _, _, _, truncated, info = env.step(action)
+        _, _, terminated, truncated, info = env.step(action)
+        ended = terminated or truncated
         tau.append(info["tau"])
         infos.append(info)
         if info["diverged"]:
@@ -58,4 +60,5 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         diverged=bool(infos and infos[-1]["diverged"]),
         info=infos,
         broke=base._broken,
+        episode_steps=base.episode_steps,
     )

@@ -26,12 +26,16 @@ class Trajectory:
     tau_max: float  # N m: the episode's torque limit (torque_variation is in its units)
     diverged: bool = False
     info: list[dict] = field(default_factory=list, repr=False)
-    broke: str | None = None  # where the analytic rolling model stopped holding: "slipping" | "airborne"
+    broke: str | None = None  # how the contact broke where it ended the episode: "slipping" | "airborne"
+    episode_steps: int | None = None  # the steps of a whole episode: fewer were cut short
 
     def metrics(self) -> dict:
-        """The paper's metrics; an episode the rolling model ended early never counts as settled."""
-        metrics = episode_metrics(self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT, self.tau_max)
-        if self.broke:
+        """The paper's metrics; an episode cut short (the contact broke, or it diverged) is charged
+        (mjcyl.metrics) and never counts as settled."""
+        metrics = episode_metrics(
+            self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT, self.tau_max, self.episode_steps
+        )
+        if self.broke or self.diverged:
             metrics["settling_time"] = None
         return metrics
 

@@ -5,12 +5,14 @@ The same model and rewards as `EllipticCylinderEnv(backend="analytic")` — `Pla
 `mjcyl.rewards` take arrays — so one step of n envs costs about what one env costs, instead of n
 Python round trips. Each env may have its own cylinder (plant values drawn at each of its episode
 starts), and a sensor (noise, latency) like `mjcyl.wrappers`, all from the vector env's seeded
-generator. Unlike the env it does not check the contact (slip, lift-off), which the default plant
-never reaches at the speeds training visits.
+generator. Its episodes end as the env's do (the contact checked as the analytic backend checks it),
+and its step and info are those Gymnasium's SyncVectorEnv (autoreset mode SAME_STEP) gives over the
+env, key for key.
 
 `AnalyticVectorEnv` is the env's Gymnasium `vector_entry_point`:
 `gym.make_vec("mjcyl/EllipticCylinder-v0", num_envs=N, vectorization_mode="vector_entry_point")`.
-`AnalyticVecEnv` is the same envs as an SB3 VecEnv.
+`AnalyticVecEnv` is the same envs as an SB3 VecEnv; it imports SB3 (and torch) on first use only,
+so the vector env itself builds without them.
 Optionally, an episode starts anywhere in a region of (θ, ω) instead of at the task's start
 ("exploring starts"): the agent then sees the whole state space from the first step, not only what
 its own ε-greedy play reaches.
@@ -19,7 +21,7 @@ its own ε-greedy play reaches.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,11 +29,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from analytic import EllipticCylinder, Plant
 from mjcyl import rewards
-from mjcyl.env import ACTION_TYPES, make_plant
+from mjcyl.backends import contact_labels, safe_speeds
+from mjcyl.env import ACTION_TYPES, OMEGA_LIMIT, check_floor, contact_charge, make_plant
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 from mjcyl.wrappers import check_ranges
@@ -64,17 +66,20 @@ class AnalyticVectorEnv(VectorEnv):
     the torque the last action asked for, in τ_max (−1/0/+1 for discrete; 0 at a start); actions as the env's
     (`action_type` "discrete": 0/1/2 → −τ_max/0/+τ_max, with a field 90° behind the magnet, off, 90°
     ahead; "continuous": a torque in N m, saturated at each env's τ_max, or with a field its angle ψ).
-    Rewards as the env's, clipped below at `reward_floor`, then multiplied by `reward_scale`.
-    Truncated after `episode_steps`, never terminated; an ended env starts again in the same step
-    (autoreset "same step": `info["final_obs"]`, masked by `info["_final_obs"]`, is its last
-    observation).
+    Rewards as the env's with its `reward_floor` (and its charge where the contact breaks), then
+    multiplied by `reward_scale`. Episodes end as the env's: truncated after `episode_steps` or where
+    the state diverges, terminated where the contact breaks. An ended env starts again in the same
+    step, as Gymnasium's SyncVectorEnv does in autoreset mode SAME_STEP: `info["final_obs"]` (an object
+    array) and `info["final_info"]` hold the ended envs' last observation and info, masked by
+    `_final_obs` and `_final_info`, and the top-level info holds their new episode's first, as a reset
+    gives it (no reward terms: their masks are False there).
+    `info` holds the env's keys (the true state, not the sensor's), an array each, with its `_key` mask.
 
     Each env's episode runs on `plant` (or the env's values by name) with the values in `ranges`
     ({name: (low, high)}, SI) drawn uniformly at its start; the sensor adds N(0, σ²) noise to θ and θ̇
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
     first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
-    lag is drawn uniformly from 0…`latency` steps at its episode's start. `info` holds the true
-    theta and omega, tau (N m asked for) and the reward terms, as arrays. Starts: `starts` (None: the
+    lag is drawn uniformly from 0…`latency` steps at its episode's start. Starts: `starts` (None: the
     task's start at rest).
     """
 
@@ -121,11 +126,8 @@ class AnalyticVectorEnv(VectorEnv):
         self.ranges = check_ranges(ranges or {}, self.base_plant)
         self.num_envs, self.task, self.action_type = num_envs, task, action_type
         self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
-        self.reward_fn, self.reward_scale, self.reward_floor = (
-            rewards.REWARDS[reward],
-            float(reward_scale),
-            reward_floor,
-        )
+        self.reward_fn, self.reward_scale = rewards.REWARDS[reward], float(reward_scale)
+        self.reward_floor = check_floor(reward_floor)
         self.episode_steps, self.starts = episode_steps, starts
         self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
         self.previous_action = bool(previous_action)
@@ -148,13 +150,16 @@ class AnalyticVectorEnv(VectorEnv):
 
         self.plants = [self.base_plant] * num_envs  # each env's plant this episode
         self.plant = self.base_plant  # them as one (a Plant.stack batch where they differ)
+        self.safe = np.full(num_envs, safe_speeds(self.base_plant)[0])  # each env's, as the analytic backend's
         self.theta = np.full(num_envs, self.theta0)
         self.omega = np.zeros(num_envs)
+        self.x, self.time = np.zeros(num_envs), np.zeros(num_envs)
         self.actuator = tuple(np.zeros(num_envs) for _ in range(self.base_plant.actuator_size))
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.last_command = np.zeros(num_envs)  # the last action's torque in τ_max (previous_action)
         self._readings = np.zeros((latency + 1, num_envs, 2))  # the sensor's, oldest first
         self._all = np.arange(num_envs)  # every env's index, for the calls that act on them all
+        self._obs = self._observation()  # the last one returned: a diverged env's again, as the env does
 
     # -- the VectorEnv API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -162,28 +167,44 @@ class AnalyticVectorEnv(VectorEnv):
         if options:
             raise ValueError(f"AnalyticVectorEnv.reset takes no options, got {sorted(options)}")
         self._start(self._all)
-        return self._observation(), {"theta": self.theta.copy(), "omega": self.omega.copy()}
+        self._obs = self._observation()
+        info = self._state_info(np.zeros(self.num_envs))
+        return self._obs.copy(), _with_masks(info, np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions):
         command, tau = self._command(actions)
-        plant = self.plant
+        plant, start = self.plant, (self.theta, self.omega, self.x, self.actuator)
         self.last_command = tau / plant.tau_max
-        self.theta, self.omega, _, self.actuator = plant.advance(
-            self.theta, self.omega, 0.0, command, self.actuator, CONTROL_DT, ANALYTIC_SUBSTEPS
+        self.theta, self.omega, self.x, self.actuator = plant.advance(
+            *start[:3], command, start[3], CONTROL_DT, ANALYTIC_SUBSTEPS
         )
+        self.time = self.time + CONTROL_DT
         self.steps += 1
-        reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
-        reward = self.reward_scale * np.maximum(reward, self.reward_floor)
+        with np.errstate(all="ignore"):  # a diverged env's numbers are masked out below
+            reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
+            info = self._state_info(tau.copy())
+            info["contact"] = self._substep_contact(info["contact"], start, command)
+        nonfinite = ~(np.isfinite(self.theta) & np.isfinite(self.omega) & np.isfinite(self.x))
+        diverged = nonfinite | (np.abs(self.omega) > OMEGA_LIMIT)
+        terminated = (info["contact"] != "rolling") & ~diverged
+        truncated = (self.steps >= self.episode_steps) | diverged
+        reward = np.where(nonfinite, 0.0, np.maximum(reward, self.reward_floor))
+        info.update(terms)
+        info["reward_charge"] = self._charge(terminated, terms)
+        reward = self.reward_scale * (reward + info["reward_charge"])
+        info = _with_masks(info, np.ones(self.num_envs, dtype=bool))
+        if diverged.any():
+            info["diverged"] = diverged
+            _mask(info, ("tau_applied", "normal_force", "friction_force", "contact"), ~diverged)
+            _mask(info, (*terms, "reward_charge"), ~nonfinite)
         self._sense(self._all, fill=False)
         obs = self._observation()
-        truncated = self.steps >= self.episode_steps
-        info: dict[str, Any] = {"theta": self.theta.copy(), "omega": self.omega.copy(), "tau": tau, **terms}
-        ended = np.flatnonzero(truncated)
-        if ended.size:
-            info["final_obs"], info["_final_obs"] = obs.copy(), truncated.copy()
-            self._start(ended)
-            obs = self._observation()
-        return obs, reward.astype(np.float32), np.zeros(self.num_envs, dtype=bool), truncated, info
+        obs[nonfinite] = self._obs[nonfinite]  # the last good observation, as the env gives
+        ended = terminated | truncated
+        if ended.any():
+            obs, info = self._autoreset(np.flatnonzero(ended), obs, info)
+        self._obs = obs
+        return obs.copy(), reward, terminated, truncated, info
 
     # -- helpers -----------------------------------------------------------------------------
     def _command(self, actions) -> tuple[tuple, np.ndarray]:
@@ -204,6 +225,84 @@ class AnalyticVectorEnv(VectorEnv):
         tau = np.clip(value, -plant.tau_max, plant.tau_max)
         return (tau,), tau
 
+    def _state_info(self, tau: np.ndarray) -> dict[str, np.ndarray]:
+        """The env's info of every env's state now (the contact as read at the end of the step)."""
+        plant = self.plant
+        normal, friction = plant.contact_forces(self.theta, self.omega, self.actuator)
+        return {
+            "theta": self.theta.copy(),
+            "omega": self.omega.copy(),
+            "tau": tau,
+            "x": self.x.copy(),
+            "z": plant.cylinder.center_height(self.theta),
+            "time": self.time.copy(),
+            "diverged": np.zeros(self.num_envs, dtype=bool),
+            "tau_applied": np.array(plant.applied_torque(self.theta, self.actuator), dtype=float),
+            "normal_force": normal,
+            "friction_force": friction,
+            "contact": contact_labels(plant, normal, friction),
+        }
+
+    def _substep_contact(self, contact: np.ndarray, start: tuple, command: tuple) -> np.ndarray:
+        """The analytic backend's check within the step, for the envs past their safe speed: the
+        step again one substep at a time (for the labels only), the first that is not rolling wins."""
+        fast = np.flatnonzero(np.maximum(np.abs(start[1]), np.abs(self.omega)) >= self.safe)
+        if not fast.size:
+            return contact
+        every = (self.num_envs,)
+        sub = self.plant.take(fast)
+        theta, omega, x = (v[fast] for v in start[:3])
+        actuator = tuple(np.broadcast_to(q, every)[fast] for q in start[3])
+        held = tuple(np.broadcast_to(c, every)[fast] for c in command)
+        found = np.zeros(fast.size, dtype=bool)
+        for _ in range(ANALYTIC_SUBSTEPS):
+            theta, omega, x, actuator = sub.advance(theta, omega, x, held, actuator, CONTROL_DT / ANALYTIC_SUBSTEPS, 1)
+            label = contact_labels(sub, *sub.contact_forces(theta, omega, actuator))
+            new = ~found & (label != "rolling")
+            contact[fast[new]] = label[new]
+            found |= new
+        return contact
+
+    def _charge(self, broken: np.ndarray, terms: dict) -> np.ndarray:
+        """The env's charge for a broken contact (0 elsewhere), in its reward units."""
+        if not broken.any():
+            return np.zeros(self.num_envs)
+        penalty = terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
+        charge = contact_charge(
+            self.reward_fn,
+            self.theta_ref,
+            self.theta0,
+            self.reward_floor,
+            self.episode_steps,
+            penalty,
+            self.steps,
+            self.plant.tau_max,
+        )
+        return np.where(broken, charge, 0.0)
+
+    def _autoreset(self, index: np.ndarray, obs: np.ndarray, info: dict) -> tuple[np.ndarray, dict]:
+        """Start the envs at `index` again, as Gymnasium's SAME_STEP autoreset: their last observation
+        and info into final_obs and final_info, their new episode's first into obs and info."""
+        ended = np.zeros(self.num_envs, dtype=bool)
+        ended[index] = True
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in index:
+            final_obs[i] = obs[i]
+        final_info = {}
+        for key in [k for k in info if not k.startswith("_")]:
+            mask = info[f"_{key}"] & ended
+            if mask.any():
+                final_info[key], final_info[f"_{key}"] = np.where(mask, info[key], _blank(info[key])), mask
+        self._start(index)
+        fresh = self._state_info(np.zeros(self.num_envs))
+        for key in [k for k in info if not k.startswith("_")]:
+            info[key][index] = fresh[key][index] if key in fresh else _blank(info[key])[index]
+            info[f"_{key}"][index] = key in fresh
+            if not info[f"_{key}"].any():  # Gymnasium's vector info has a key only where some env has it
+                del info[key], info[f"_{key}"]
+        info.update(final_obs=final_obs, _final_obs=ended, final_info=final_info, _final_info=ended.copy())
+        return self._observation(), info
+
     def _start(self, index: np.ndarray) -> None:
         rng = self.np_random
         if self.ranges:
@@ -211,9 +310,12 @@ class AnalyticVectorEnv(VectorEnv):
             for j, i in enumerate(index):
                 self.plants[i] = self.base_plant.replace(**{name: float(v[j]) for name, v in drawn.items()})
             self.plant = Plant.stack(self.plants)
+            self.safe[index] = safe_speeds(self.plant.take(index))
         self.steps[index] = 0
         self.last_command[index] = 0.0
         self.theta[index], self.omega[index] = self.theta0, 0.0
+        self.x[index], self.time[index] = 0.0, 0.0
+        self.actuator = tuple(np.array(q, dtype=float) for q in self.actuator)  # advance may give read-only views
         for q in self.actuator:
             q[index] = 0.0
         s = self.starts
@@ -243,54 +345,109 @@ class AnalyticVectorEnv(VectorEnv):
         return np.stack(columns, axis=1).astype(np.float32)
 
 
-class AnalyticVecEnv(VecEnv):
-    """`AnalyticVectorEnv` as an SB3 VecEnv, for training: the same arguments (`n_envs` envs), SB3's
-    contract (an ended env's last observation in `terminal_observation`, and `TimeLimit.truncated`,
-    so the value bootstraps from it), and `seed()` before `reset()`."""
+def play(
+    env: AnalyticVectorEnv, obs: np.ndarray, info: dict, act: Callable[[np.ndarray], np.ndarray], steps: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`steps` steps of `env` from `obs` and `info` (a reset's) with the actions `act(obs)`: every
+    env's true θ (steps + 1, n) and torque asked for (steps, n), read from final_info where an
+    episode ended, and the steps each env's first episode took (`steps` where it ran to the end, fewer
+    where its contact broke or it diverged: the rows after that belong to its next episode)."""
+    theta, tau = [info["theta"]], []
+    lengths = np.full(env.num_envs, steps)
+    for k in range(steps):
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        final = info.get("_final_info", np.zeros(env.num_envs, dtype=bool))
+        last = info.get("final_info", {})
+        theta.append(np.where(final, last.get("theta", 0.0), info["theta"]))
+        tau.append(np.where(final, last.get("tau", 0.0), info["tau"]))
+        first_end = (terminated | truncated) & (lengths == steps)
+        lengths[first_end] = k + 1
+    return np.array(theta, dtype=float), np.array(tau, dtype=float), lengths
 
-    def __init__(self, n_envs: int, task: str = "h2v", plant: Plant | None = None, **kwargs) -> None:
-        if not (isinstance(n_envs, int) and n_envs > 0):
-            raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
-        self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)
-        super().__init__(n_envs, self.env.single_observation_space, self.env.single_action_space)
-        self.render_mode = None
-        self._actions = None
 
-    def reset(self) -> np.ndarray:
-        obs, _ = self.env.reset(seed=self._seeds[0])  # VecEnv.seed() stores seeds for the next reset
-        self._reset_seeds()
-        return obs
+def _with_masks(info: dict[str, np.ndarray], present: np.ndarray) -> dict[str, np.ndarray]:
+    """Gymnasium's vector info: each key's array with its `_key` mask (a fresh copy of `present` each)."""
+    out = {}
+    for key, value in info.items():
+        out[key], out[f"_{key}"] = value, present.copy()
+    return out
 
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = actions
 
-    def step_wait(self):
-        obs, reward, terminated, truncated, info = self.env.step(self._actions)
-        done = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i in np.flatnonzero(done):  # never terminated: every end is a time limit, so SB3 bootstraps
-            infos[i] = {"terminal_observation": info["final_obs"][i], "TimeLimit.truncated": bool(truncated[i])}
-        return obs, reward, done, infos
+def _mask(info: dict, keys, present: np.ndarray) -> None:
+    """Mask `keys` out where not `present`: the env's info has no such key there."""
+    for key in keys:
+        info[key] = np.where(present, info[key], _blank(info[key]))
+        info[f"_{key}"] &= present
 
-    def close(self) -> None:
-        self.env.close()
 
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.env, attr_name) for _ in self._get_indices(indices)]
+def _blank(value: np.ndarray) -> np.ndarray:
+    """What Gymnasium's vector info holds where an env has no such key: None, or zero."""
+    return np.full(value.shape, None, dtype=object) if value.dtype == object else np.zeros_like(value)
 
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        """Attributes are shared by all envs (one numpy state): set for all of them, or refuse."""
-        if len(list(self._get_indices(indices))) != self.num_envs:
-            raise NotImplementedError(
-                f"AnalyticVecEnv's {attr_name!r} is shared by all its envs; set it with indices=None"
-            )
-        setattr(self.env, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        raise NotImplementedError("AnalyticVecEnv steps its envs together; it has no per-env methods")
+def __getattr__(name: str):
+    """`AnalyticVecEnv`, made on first use: only the SB3 adapter needs SB3 (and torch, which it imports)."""
+    if name != "AnalyticVecEnv":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = adapter = _sb3_adapter()
+    return adapter
 
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
+def _sb3_adapter() -> type:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    class AnalyticVecEnv(VecEnv):
+        """`AnalyticVectorEnv` as an SB3 VecEnv, for training: the same arguments (`n_envs` envs), SB3's
+        contract (an ended env's last observation in `terminal_observation`, and `TimeLimit.truncated` at
+        a time limit, so the value bootstraps from it there), and `seed()` before `reset()`."""
+
+        def __init__(self, n_envs: int, task: str = "h2v", plant: Plant | None = None, **kwargs) -> None:
+            if not (isinstance(n_envs, int) and n_envs > 0):
+                raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
+            self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)
+            super().__init__(n_envs, self.env.single_observation_space, self.env.single_action_space)
+            self.render_mode = None
+            self._actions = None
+
+        def reset(self) -> np.ndarray:
+            obs, _ = self.env.reset(seed=self._seeds[0])  # VecEnv.seed() stores seeds for the next reset
+            self._reset_seeds()
+            return obs
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self._actions = actions
+
+        def step_wait(self):
+            obs, reward, terminated, truncated, info = self.env.step(self._actions)
+            done = terminated | truncated
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            for i in np.flatnonzero(done):  # a time limit bootstraps; a broken contact (terminated) does not
+                limit = bool(truncated[i] and not terminated[i])
+                infos[i] = {"terminal_observation": info["final_obs"][i], "TimeLimit.truncated": limit}
+            return obs, reward.astype(np.float32), done, infos
+
+        def close(self) -> None:
+            self.env.close()
+
+        def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+            return [getattr(self.env, attr_name) for _ in self._get_indices(indices)]
+
+        def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+            """Attributes are shared by all envs (one numpy state): set for all of them, or refuse."""
+            if len(list(self._get_indices(indices))) != self.num_envs:
+                raise NotImplementedError(
+                    f"AnalyticVecEnv's {attr_name!r} is shared by all its envs; set it with indices=None"
+                )
+            setattr(self.env, attr_name, value)
+
+        def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+            raise NotImplementedError("AnalyticVecEnv steps its envs together; it has no per-env methods")
+
+        def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+            return [False for _ in self._get_indices(indices)]
+
+        def get_images(self) -> Sequence[np.ndarray | None]:
+            return [None for _ in range(self.num_envs)]
+
+    AnalyticVecEnv.__module__, AnalyticVecEnv.__qualname__ = __name__, "AnalyticVecEnv"  # pickled by name
+    return AnalyticVecEnv

@@ -50,7 +50,8 @@ def main() -> None:
             target.reset(seed=0)
 
             def step(k, target=target):
-                if target.step(int(actions[k]))[3]:
+                _, _, terminated, truncated, _ = target.step(int(actions[k]))
+                if terminated or truncated:
                     target.reset()
 
             results.append(rate(step, args.steps, label))

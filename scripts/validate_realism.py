@@ -41,9 +41,9 @@ def episode(backend: str, plant: Plant, actions, theta0: float = 0.0, omega0: fl
     env.reset(options={"theta0": theta0, "omega0": omega0})
     infos = []
     for a in actions:
-        *_, truncated, info = env.step(np.array([a], dtype=np.float32) if continuous else int(a))
+        _, _, terminated, truncated, info = env.step(np.array([a], dtype=np.float32) if continuous else int(a))
         infos.append(info)
-        if truncated:
+        if terminated or truncated:
             break
     return infos
 

@@ -117,9 +117,9 @@ def test_the_corners_of_the_ranges_run_on_both_backends(backend, values):
     env = EllipticCylinderEnv(task="h2v", backend=backend, **values)
     env.reset()
     for _ in range(5):  # full torque: at most 500 rad/s by then (1e4 rad/s² at most), short of divergence
-        _, _, _, truncated, info = env.step(2)
+        _, _, terminated, truncated, info = env.step(2)
         assert not info["diverged"]
-        if truncated:  # slipped or flew: the analytic model's end, said in info
+        if terminated or truncated:  # slipped or flew: the episode's end, said in info
             break
 
 

@@ -159,9 +159,7 @@ print(json.dumps(results))
 def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb(tmp_path):
     files = hostile_files(tmp_path)
     paths = {name: str(path) for name, path in files.items()}
-    out = subprocess.run(
-        [sys.executable, "-c", READ, json.dumps(paths)], capture_output=True, text=True, timeout=300
-    )
+    out = subprocess.run([sys.executable, "-c", READ, json.dumps(paths)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     results = json.loads(out.stdout.splitlines()[-1])
     for name, result in results.items():

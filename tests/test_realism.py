@@ -21,9 +21,9 @@ def run(env, actions, theta0=0.0, omega0=0.0):
     env.reset(options={"theta0": theta0, "omega0": omega0})
     infos = []
     for action in actions:
-        *_, truncated, info = env.step(action)
+        *_, terminated, truncated, info = env.step(action)
         infos.append(info)
-        if truncated:
+        if terminated or truncated:
             break
     return infos
 
@@ -186,8 +186,7 @@ def test_hop_onset_matches_between_backends(fraction):
     else:  # as N falls to 0, friction lets go first: the model ends slipping or airborne
         first = {b: next(k for k, c in enumerate(labels[b]) if c != "rolling") for b in labels}
         assert abs(first["analytic"] - first["mujoco"]) <= 1, labels
-        assert len(labels["analytic"]) == first["analytic"] + 1  # the analytic backend truncates there
-        assert "airborne" in labels["mujoco"] and labels["mujoco"][-1] == "airborne"  # MuJoCo flies on
+        assert all(len(labels[b]) == first[b] + 1 for b in labels)  # each backend's episode ends there
 
 
 def test_slip_onset_matches_between_backends():

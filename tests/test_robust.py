@@ -23,7 +23,7 @@ def test_the_previous_action_is_the_last_torque_in_tau_max_and_zero_at_a_start()
         if step < 3:
             np.testing.assert_array_equal(obs[:, 3], actions - 1)
     assert truncated.all() and np.all(obs[:, 3] == 0)  # restarted: no action yet
-    np.testing.assert_array_equal(info["final_obs"][:, 3], [-1, 0, 1])
+    np.testing.assert_array_equal(np.stack(info["final_obs"])[:, 3], [-1, 0, 1])  # an object array, as Gymnasium's
     plain, _ = AnalyticVectorEnv(3, "h2v").reset(seed=0)
     np.testing.assert_array_equal(plain, obs[:, :3] * 0 + plain)  # 3 entries without it
     assert plain.shape == (3, 3)

@@ -182,7 +182,8 @@ def test_make_vec_returns_it_and_same_step_autoreset():
         assert not truncated.any() and "final_obs" not in info
     obs, _, terminated, truncated, info = venv.step(np.full(5, 2))
     assert truncated.all() and not terminated.any() and info["_final_obs"].all()
-    assert np.all(info["final_obs"][:, 0] > 0) and np.all(obs[:, :2] == 0)  # the last state, then the start
+    final = np.stack(info["final_obs"])  # Gymnasium's: an object array of each env's last observation
+    assert np.all(final[:, 0] > 0) and np.all(obs[:, :2] == 0)  # the last state, then the start
     with pytest.raises(ValueError, match="analytic backend only"):
         gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="mujoco")
     with pytest.raises(ValueError, match="unknown parameters"):

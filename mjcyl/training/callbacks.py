@@ -405,24 +405,31 @@ class SensorEvaluation(Evaluation):
     def evaluate(self) -> dict:
         from mjcyl.metrics import episode_metrics
         from mjcyl.timing import CONTROL_DT
-        from mjcyl.vec_env import AnalyticVectorEnv
+        from mjcyl.vec_env import AnalyticVectorEnv, play
 
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
-        theta_rows: list[np.ndarray] = [info["theta"]]
-        tau_rows: list[np.ndarray] = []
-        continuous = env.action_type == "continuous"
-        for _ in range(env.episode_steps):
+        plants = list(env.plants)  # this episode's cylinders (an env whose episode ends draws another)
+        tau_max = env.plant.tau_max
+
+        def act(obs: np.ndarray) -> np.ndarray:
             actions = policy_actions(self.model, obs)
-            if continuous:  # in τ_max: each cylinder's own
-                actions = (actions * env.plant.tau_max).reshape(env.num_envs, 1)
-            obs, _, _, _, info = env.step(actions)
-            theta_rows.append(info["theta"])
-            tau_rows.append(info["tau"])
-        theta, tau = np.array(theta_rows), np.array(tau_rows)
-        each = [
-            episode_metrics(theta[:, i], tau[:, i], env.theta_ref, env.theta0, CONTROL_DT, env.plants[i].tau_max)
-            for i in range(env.num_envs)
+            if env.action_type == "continuous":  # in τ_max: each cylinder's own
+                return (actions * tau_max).reshape(env.num_envs, 1)
+            return actions
+
+        theta, tau, lengths = play(env, obs, info, act, env.episode_steps)
+        each = [  # an episode whose contact broke is charged (mjcyl.metrics)
+            episode_metrics(
+                theta[: k + 1, i],
+                tau[:k, i],
+                env.theta_ref,
+                env.theta0,
+                CONTROL_DT,
+                plants[i].tau_max,
+                env.episode_steps,
+            )
+            for i, k in enumerate(lengths)
         ]
         settling = [m["settling_time"] for m in each]
         held = all(t is not None for t in settling)

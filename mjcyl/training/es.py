@@ -46,7 +46,7 @@ from mjcyl.metrics import SETTLE_BAND
 from mjcyl.paper import reported
 from mjcyl.tasks import get_task
 from mjcyl.timing import CONTROL_DT
-from mjcyl.vec_env import AnalyticVectorEnv
+from mjcyl.vec_env import AnalyticVectorEnv, play
 
 if TYPE_CHECKING:
     from mjcyl.training.callbacks import Checkpoint, EpisodeLog, Evaluation
@@ -66,6 +66,18 @@ def objective(theta: np.ndarray, theta_ref: float, settle_by: float, hold_weight
     late = t >= settle_by - 1e-9
     hinge = hold_weight * np.maximum(e - HOLD, 0.0) + SETTLE_WEIGHT * np.maximum(e - SETTLE_BAND, 0.0)
     return CONTROL_DT * np.sum(e * e + late * hinge, axis=0)
+
+
+def charged(theta: np.ndarray, lengths: np.ndarray, theta_ref: float) -> np.ndarray:
+    """The angles (steps + 1, n) of episodes of which env i's ended after lengths[i] steps: after an end
+    before the last step (the contact broke, or it diverged), the farther from θ_ref of where it ended
+    and of its start, held, so that breaking the contact never scores better than not moving."""
+    theta = theta.copy()
+    for i in np.flatnonzero(lengths < theta.shape[0] - 1):
+        k = lengths[i]
+        ended, start = theta[k, i], theta[0, i]
+        theta[k + 1 :, i] = ended if abs(ended - theta_ref) >= abs(start - theta_ref) else start
+    return theta
 
 
 def centred_ranks(scores: np.ndarray) -> np.ndarray:
@@ -236,18 +248,18 @@ class ActorEpisodes:
         obs, info = env.reset(seed=0)
         env.lag[:] = np.tile(self.lags, p)
         obs = env._observation()  # with each env's lag from its first reading on (all readings are the start's)
-        theta = [info["theta"]]
         tau_max = self.plant.tau_max
+
+        def act(obs: np.ndarray) -> np.ndarray:
+            x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
+            for j in range(len(self.layers)):
+                x = layer(j, x)
+                x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
+            return (x.reshape(p * n).numpy().astype(np.float64) * tau_max).reshape(-1, 1)
+
         with torch.no_grad():
-            for _ in range(self.steps):
-                x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
-                for j in range(len(self.layers)):
-                    x = layer(j, x)
-                    x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
-                action = x.reshape(p * n).numpy().astype(np.float64)
-                obs, _, _, _, info = env.step((action * tau_max).reshape(-1, 1))
-                theta.append(info["theta"])
-        return np.array(theta).reshape(self.steps + 1, p, n)
+            theta, _, lengths = play(env, obs, info, act, self.steps)
+        return charged(theta, lengths, self.spec.theta_ref).reshape(self.steps + 1, p, n)
 
     def score(self, angles: np.ndarray, hold_weight: float) -> np.ndarray:
         """The objective of each policy of `angles` (as `play_around` gives them), averaged over the lags."""

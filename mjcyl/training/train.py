@@ -98,12 +98,12 @@ def starts(config: TrainConfig, task: str, plant: Plant) -> Starts | None:
 
 
 class TrainingStarts(gym.Wrapper):
-    """For a single env (the MuJoCo backend): starts episodes, clips and scales the reward as
-    AnalyticVecEnv does, so both backends train on the same problem."""
+    """For a single env (the MuJoCo backend): starts episodes and scales the reward as AnalyticVecEnv
+    does (the env has the floor), so both backends train on the same problem."""
 
-    def __init__(self, env: EllipticCylinderEnv, starts: Starts | None, reward_floor: float, reward_scale: float):
+    def __init__(self, env: EllipticCylinderEnv, starts: Starts | None, reward_scale: float):
         super().__init__(env)
-        self.starts, self.reward_floor, self.reward_scale = starts, reward_floor, reward_scale
+        self.starts, self.reward_scale = starts, reward_scale
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -115,7 +115,7 @@ class TrainingStarts(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, self.reward_scale * max(reward, self.reward_floor), terminated, truncated, info
+        return obs, self.reward_scale * reward, terminated, truncated, info
 
 
 def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> VecEnv:
@@ -149,9 +149,10 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
                 plant=plant,
                 reward=config.reward,
                 episode_steps=config.episode_steps,
+                reward_floor=config.reward_floor,
                 action_type=action_type,
             )
-            return TrainingStarts(env, region, config.reward_floor, config.reward_scale)
+            return TrainingStarts(env, region, config.reward_scale)
 
         venv = DummyVecEnv([one] * config.n_envs)
     if config.algo != "dqn":
