@@ -159,6 +159,12 @@ class EllipticCylinder:
         """V(θ) = m g h(θ) [J], zero when the center is on the plane."""
         return self.mass * self.g * self.center_height(theta)
 
+    def speed_scale(self, tau_max: float) -> float:
+        """|θ̇| [rad/s] at rest height with the energy of an upright plus π/2 rad of full torque
+        `tau_max`: about the fastest an episode of any task gets."""
+        surplus = self.potential_energy(math.pi / 2) - self.potential_energy(0.0) + tau_max * math.pi / 2
+        return math.sqrt(2.0 * surplus / self.inertia(0.0))
+
     def potential_torque(self, theta: ArrayLike) -> ArrayLike:
         """τ_p(θ) = dV/dθ = m g (a/b − b/a) αβ / √(α² + β²) [N m]."""
         return self.mass * self.g * self.center_height_slope(theta)

@@ -24,6 +24,7 @@ ANGLE = Bound(-32 * math.pi, 32 * math.pi, "rad", "16 turns either way, which a 
 SPEED = Bound(-OMEGA_LIMIT, OMEGA_LIMIT, "rad/s", "past it the env calls the state diverged")
 BACKENDS = ("mujoco", "analytic")
 ACTION_TYPES = ("discrete", "continuous")
+ACTION_UNITS = ("normalized", "si")  # a continuous action in units of its limit (τ_max, or π for a field), or SI
 
 
 class EllipticCylinderEnv(gym.Env):
@@ -41,12 +42,15 @@ class EllipticCylinderEnv(gym.Env):
 
     ## Action Space
     `action_type="discrete"` (the paper's): `Discrete(3)`, 0 → −τ_max, 1 → 0, 2 → +τ_max.
-    `action_type="continuous"`: `Box([-τ_max], [τ_max])` in N m, saturated at ±τ_max.
+    `action_type="continuous"`: `Box([-1], [1])`, a torque in units of the episode's τ_max (the scale
+    SB3's and RL Zoo's algorithms assume), saturated at ±1; `action_units="si"`: `Box([-τ_max], [τ_max])`
+    in N m instead.
     The command is held for one control step of 10 ms (ten 1 ms physics steps on the analytic
     backend; MuJoCo's timestep is set in the model). With `actuation="field"` the actions place a
     uniform field of full strength: discrete 0 / 2 put it 90° behind / ahead of the magnet as
     measured at the start of the step (−τ_max / +τ_max then, falling off as the cylinder turns) and
-    1 switches it off; continuous actions are the field's angle ψ ∈ `Box([-π], [π])` [rad].
+    1 switches it off; continuous actions are the field's angle ψ: in units of π in `Box([-1], [1])`,
+    or with `action_units="si"` in rad, `Box([-π], [π])`.
 
     ## Observation Space
     `Box(-3.4e38, 3.4e38, (3,), float32)` (unbounded in effect):
@@ -111,9 +115,10 @@ class EllipticCylinderEnv(gym.Env):
     replace the plant's: mass (kg), a, b (m), tau_max (N m), viscous (N m s/rad), rolling_resistance
     (m), friction (μ), actuator_lag (s), tau_rate_max (N m/s: the torque's slew limit, 0 none),
     actuation ("torque" | "field"), magnet_angle (rad); reward
-    ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), render_mode (None |
-    "rgb_array": render() returns the picture of mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override
-    the task's), episode_steps (2048), reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
+    ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), action_units
+    ("normalized" | "si"), render_mode (None | "rgb_array": render() returns the picture of
+    mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override the task's), episode_steps (2048),
+    reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
@@ -125,6 +130,7 @@ class EllipticCylinderEnv(gym.Env):
         plant: Plant | None = None,
         reward: str = "normalized",
         action_type: str = "discrete",
+        action_units: str = "normalized",
         render_mode: str | None = None,
         theta0: float | None = None,
         theta_ref: float | None = None,
@@ -142,6 +148,8 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
         if action_type not in ACTION_TYPES:
             raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
+        if action_units not in ACTION_UNITS:
+            raise ValueError(f"unknown action_units {action_units!r}; valid: {list(ACTION_UNITS)}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None, 'rgb_array']")
         if not (isinstance(episode_steps, int) and episode_steps > 0):
@@ -153,6 +161,7 @@ class EllipticCylinderEnv(gym.Env):
             raise ValueError(f"reward {reward!r} divides by theta_ref - theta0: they must differ")
 
         self.task, self.reward_name, self.action_type = task, reward, action_type
+        self.action_units = action_units
         self.render_mode = render_mode
         self.width, self.height = width, height
         self._renderer = None  # made on the first render()
@@ -166,12 +175,7 @@ class EllipticCylinderEnv(gym.Env):
         self.tau_max = self.backend.tau_max
         self._reward = rewards.REWARDS[reward]
 
-        if action_type == "discrete":
-            self.action_space = gym.spaces.Discrete(3)
-        elif self.plant.actuation == "field":
-            self.action_space = gym.spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float32)
-        else:
-            self.action_space = gym.spaces.Box(-self.tau_max, self.tau_max, shape=(1,), dtype=np.float32)
+        self.action_space = action_space(action_type, action_units, self.plant)
         big = np.finfo(np.float32).max  # unbounded in effect; finite so checkers accept it
         self.observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
         self._steps = 0
@@ -283,14 +287,20 @@ class EllipticCylinderEnv(gym.Env):
                 return (level * self.tau_max,), level * self.tau_max
             return self.plant.discrete_command(level, self.backend.theta), level * self.tau_max
         value = np.asarray(action, dtype=np.float64).reshape(-1)
-        what = "field angle in rad" if field else "torque in N m"
         if value.shape != (1,) or not np.isfinite(value[0]):
+            what = {"si": "field angle in rad" if field else "torque in N m"}.get(self.action_units, "number")
             raise ValueError(f"invalid action {action!r}: expected one finite {what}")
+        value = value * self.action_scale
         if not field:
             tau = float(np.clip(value[0], -self.tau_max, self.tau_max))
             return (tau,), tau
         psi = float(np.clip(value[0], -math.pi, math.pi))
         return self.plant.field_toward(psi), self.tau_max * math.sin(psi - self.backend.theta - self.plant.magnet_angle)
+
+    @property
+    def action_scale(self) -> float:
+        """What a continuous action of 1 is in SI: this episode's τ_max [N m] (π rad with a field), or 1 (si)."""
+        return float(action_scale(self.action_units, self.plant))
 
     def _observation(self) -> np.ndarray:
         return np.array([self.backend.theta, self.backend.omega, self.theta_ref], dtype=np.float32)
@@ -316,6 +326,22 @@ class EllipticCylinderEnv(gym.Env):
                 **b.diagnostics(),
             )
         return info
+
+
+def action_space(action_type: str, action_units: str, plant: Plant) -> gym.spaces.Space:
+    """The action space of one env (Action Space): the same for any plant but in SI units."""
+    if action_type == "discrete":
+        return gym.spaces.Discrete(3)
+    limit = 1.0 if action_units == "normalized" else math.pi if plant.actuation == "field" else plant.tau_max
+    return gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float32)
+
+
+def action_scale(action_units: str, plant: Plant) -> ArrayLike:
+    """What a continuous action of 1 is in SI: τ_max (π with a field) when normalized, else 1; a
+    batch of plants gives an array."""
+    if action_units == "si":
+        return 1.0
+    return math.pi if plant.actuation == "field" else plant.tau_max
 
 
 def check_floor(reward_floor: float) -> float:

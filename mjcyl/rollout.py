@@ -34,8 +34,8 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
                 "(mjcyl.control.estimator.Estimated)"
             )
         action = controller(*reading)
-        if base.action_type == "continuous":
-            action = np.array([action], dtype=np.float32)
+        if base.action_type == "continuous":  # the controller's SI torque (or field angle) in the env's units
+            action = np.array([action / base.action_scale], dtype=np.float32)
         _, _, terminated, truncated, info = env.step(action)
         ended = terminated or truncated
         tau.append(info["tau"])

@@ -33,7 +33,16 @@ from gymnasium.vector.utils import batch_space
 from analytic import EllipticCylinder, Plant
 from mjcyl import rewards
 from mjcyl.backends import contact_labels, safe_speeds
-from mjcyl.env import ACTION_TYPES, OMEGA_LIMIT, check_floor, contact_charge, make_plant
+from mjcyl.env import (
+    ACTION_TYPES,
+    ACTION_UNITS,
+    OMEGA_LIMIT,
+    action_scale,
+    action_space,
+    check_floor,
+    contact_charge,
+    make_plant,
+)
 from mjcyl.tasks import get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 from mjcyl.wrappers import check_ranges
@@ -65,7 +74,8 @@ class AnalyticVectorEnv(VectorEnv):
     Observations [θ, θ̇, θ_ref] (float32) as the sensor gives them, with `previous_action` a fourth:
     the torque the last action asked for, in τ_max (−1/0/+1 for discrete; 0 at a start); actions as the env's
     (`action_type` "discrete": 0/1/2 → −τ_max/0/+τ_max, with a field 90° behind the magnet, off, 90°
-    ahead; "continuous": a torque in N m, saturated at each env's τ_max, or with a field its angle ψ).
+    ahead; "continuous": a torque in units of each env's own τ_max, saturated at ±1, or with a field its
+    angle ψ in units of π; with `action_units="si"` in N m or rad).
     Rewards as the env's with its `reward_floor` (and its charge where the contact breaks), then
     multiplied by `reward_scale`. Episodes end as the env's: truncated after `episode_steps` or where
     the state diverges, terminated where the contact breaks. An ended env starts again in the same
@@ -92,6 +102,7 @@ class AnalyticVectorEnv(VectorEnv):
         plant: Plant | None = None,
         reward: str = "normalized",
         action_type: str = "discrete",
+        action_units: str = "normalized",
         episode_steps: int = EPISODE_STEPS,
         starts: Starts | None = None,
         reward_scale: float = 1.0,
@@ -115,6 +126,8 @@ class AnalyticVectorEnv(VectorEnv):
             raise ValueError(f"unknown reward {reward!r}; valid: {sorted(rewards.REWARDS)}")
         if action_type not in ACTION_TYPES:
             raise ValueError(f"unknown action_type {action_type!r}; valid: {list(ACTION_TYPES)}")
+        if action_units not in ACTION_UNITS:
+            raise ValueError(f"unknown action_units {action_units!r}; valid: {list(ACTION_UNITS)}")
         if not (isinstance(latency, int) and latency >= 0):
             raise ValueError(f"latency must be an int >= 0 (control steps), got {latency!r}")
         if latency_mix and latency < 1:
@@ -125,6 +138,7 @@ class AnalyticVectorEnv(VectorEnv):
         self.base_plant = make_plant(plant, **parameters)
         self.ranges = check_ranges(ranges or {}, self.base_plant)
         self.num_envs, self.task, self.action_type = num_envs, task, action_type
+        self.action_units = action_units
         self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
         self.reward_fn, self.reward_scale = rewards.REWARDS[reward], float(reward_scale)
         self.reward_floor = check_floor(reward_floor)
@@ -137,13 +151,7 @@ class AnalyticVectorEnv(VectorEnv):
         big = np.finfo(np.float32).max
         size = 4 if self.previous_action else 3
         self.single_observation_space = gym.spaces.Box(-big, big, shape=(size,), dtype=np.float32)
-        if action_type == "discrete":
-            self.single_action_space = gym.spaces.Discrete(3)
-        elif self.base_plant.actuation == "field":
-            self.single_action_space = gym.spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float32)
-        else:
-            tau_max = self.base_plant.tau_max
-            self.single_action_space = gym.spaces.Box(-tau_max, tau_max, shape=(1,), dtype=np.float32)
+        self.single_action_space = action_space(action_type, action_units, self.base_plant)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
@@ -219,6 +227,7 @@ class AnalyticVectorEnv(VectorEnv):
         value = np.asarray(actions, dtype=np.float64).reshape(-1)
         if value.shape != (self.num_envs,) or not np.all(np.isfinite(value)):
             raise ValueError(f"invalid actions {actions!r}: expected {self.num_envs} finite values")
+        value = value * action_scale(self.action_units, plant)  # each env's own τ_max
         if plant.actuation == "field":
             psi = np.clip(value, -math.pi, math.pi)
             return plant.field_toward(psi), plant.tau_max * np.sin(psi - self.theta - plant.magnet_angle)

@@ -10,6 +10,8 @@ controller acts on what the sensor gives (without a sensor wrapper: the true sta
 - `Latency`: the observation of k control steps ago (Gymnasium's `DelayObservation`, with the first
   observation held until k have passed, instead of zeros: a zero θ_ref would be a wrong target).
 - `AngleOnly`: the sensor gives θ and θ_ref only; θ̇ must be estimated.
+- `BoundedObservation`: the observation as numbers in [−1, 1] (cos and sin of the error, the speed
+  through tanh), for learners that want bounded inputs; outermost, over the sensor's reading.
 - `RandomPlant`: at each reset, plant values drawn uniformly from ranges (mass, a, tau_max, viscous,
   ...), passed to the env as `reset(options={"parameters": ...})`.
 
@@ -120,6 +122,33 @@ class AngleOnly(gym.ObservationWrapper, RecordConstructorArgs):
     def _angle(info: dict) -> dict:
         info["measured"] = (measured(info)[0], None)
         return info
+
+
+class BoundedObservation(gym.ObservationWrapper, RecordConstructorArgs):
+    """Observations in [−1, 1] (float32): [cos e, sin e, tanh(θ̇ / speed_scale)] with e = θ − θ_ref
+    (over AngleOnly: [cos e, sin e]). The error is wrapped: turns are not seen, so θ_ref and θ_ref + 2π
+    look alike, though the reward tells them apart; the tasks' targets lie within a turn of their
+    starts. `speed_scale` [rad/s] defaults to the plant's (EllipticCylinder.speed_scale: about the
+    fastest an episode gets), where tanh is 0.76."""
+
+    def __init__(self, env: gym.Env, speed_scale: float | None = None) -> None:
+        if speed_scale is not None and not (np.isfinite(speed_scale) and speed_scale > 0):
+            raise ValueError(f"speed_scale must be a finite number > 0 rad/s, got {speed_scale!r}")
+        RecordConstructorArgs.__init__(self, speed_scale=speed_scale)
+        gym.ObservationWrapper.__init__(self, env)
+        size = env.observation_space.shape[0]
+        if size not in (2, 3):
+            raise ValueError(f"BoundedObservation reads [θ, θ̇, θ_ref] or [θ, θ_ref]; this env gives {size} numbers")
+        plant = env.unwrapped.plant
+        self.speed_scale = float(speed_scale or plant.cylinder.speed_scale(plant.tau_max))
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        e = float(observation[0]) - float(observation[-1])
+        bounded = [np.cos(e), np.sin(e)] + (
+            [np.tanh(observation[1] / self.speed_scale)] if observation.size == 3 else []
+        )
+        return np.array(bounded, dtype=np.float32)
 
 
 class RandomPlant(gym.Wrapper, RecordConstructorArgs):

@@ -37,7 +37,7 @@ BACKENDS = ("analytic", "mujoco")
 
 def episode(backend: str, plant: Plant, actions, theta0: float = 0.0, omega0: float = 0.0, continuous=False):
     env = EllipticCylinderEnv(task="h2v", backend=backend, plant=plant, episode_steps=len(actions),
-                              action_type="continuous" if continuous else "discrete")  # fmt: skip
+                              action_type="continuous" if continuous else "discrete", action_units="si")  # fmt: skip
     env.reset(options={"theta0": theta0, "omega0": omega0})
     infos = []
     for a in actions:

@@ -15,7 +15,7 @@ from mjcyl.control.trained import load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import get_config, train
-from mjcyl.training.train import TorqueUnits
+from mjcyl.training.train import ActionPenalty
 from mjcyl.vec_env import AnalyticVecEnv
 
 
@@ -82,8 +82,8 @@ def _rewrite_data(source, target, change):
 
 def test_the_torque_is_in_units_of_each_envs_tau_max_and_the_penalty_charges_changes():
     venv = AnalyticVecEnv(3, "h2v", action_type="continuous", ranges={"tau_max": (0.5e-3, 1.5e-3)})
-    units = TorqueUnits(venv, penalty=2.0, reward_scale=0.1)
-    plain = TorqueUnits(AnalyticVecEnv(3, "h2v", action_type="continuous", ranges={"tau_max": (0.5e-3, 1.5e-3)}))
+    units = ActionPenalty(venv, penalty=2.0, reward_scale=0.1)
+    plain = AnalyticVecEnv(3, "h2v", action_type="continuous", ranges={"tau_max": (0.5e-3, 1.5e-3)})
     for v in (units, plain):
         v.seed(3)
         v.reset()
@@ -96,6 +96,7 @@ def test_the_torque_is_in_units_of_each_envs_tau_max_and_the_penalty_charges_cha
         (_, charged, _, _), (_, reward, _, _) = units.step_wait(), plain.step_wait()
         wanted = np.clip(action, -1, 1)
         np.testing.assert_allclose(venv.env.last_command, wanted)  # the torque asked for, in each env's τ_max
+        np.testing.assert_allclose(venv.env.plant.tau_max * wanted, venv.env._command(actions)[1])
         previous = np.zeros(3) if step == 0 else np.clip([0.5, -1.0, 2.0], -1, 1)
         np.testing.assert_allclose(charged, reward - 0.1 * 2.0 * np.abs(wanted - previous), rtol=1e-6, atol=1e-7)
     np.testing.assert_array_equal(venv.env.plant.tau_max, tau_max)  # no episode ended: the same cylinders

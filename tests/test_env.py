@@ -28,9 +28,8 @@ def test_check_env_gymnasium_and_sb3(task, backend):
     for action_type in ("discrete", "continuous"):
         env = make(task=task, backend=backend, action_type=action_type).unwrapped
         with warnings.catch_warnings():
-            warnings.simplefilter("error")  # any checker warning fails the test, but one:
-            # SB3 advises a [-1, 1] Box; ours is in N m by design (the torque the paper applies)
-            warnings.filterwarnings("ignore", message="We recommend you to use a symmetric and normalized Box")
+            warnings.simplefilter("error")  # any checker warning fails the test (SB3's advice of a
+            # normalized Box included: the continuous default is a torque in τ_max)
             gym_check_env(env, skip_render_check=True)
             sb3_check_env(env, warn=True)
 
@@ -152,11 +151,14 @@ def test_invalid_discrete_action_raises(action):
         env.unwrapped.step(action)
 
 
-def test_continuous_action_saturates_once():
-    env = make(task="h2v", backend="analytic", action_type="continuous").unwrapped
+@pytest.mark.parametrize("units, scale", [("normalized", 1.0), ("si", 1e-3)])
+def test_continuous_action_saturates_once(units, scale):
+    """In units of τ_max by default, Box(-1, 1), or in N m."""
+    env = make(task="h2v", backend="analytic", action_type="continuous", action_units=units).unwrapped
+    assert env.action_space.low[0] == pytest.approx(-scale) and env.action_space.high[0] == pytest.approx(scale)
     env.reset()
-    assert env.step(np.array([5.0]))[4]["tau"] == 1e-3
-    assert env.step(np.array([-2e-4]))[4]["tau"] == pytest.approx(-2e-4)
+    assert env.step(np.array([5.0 * scale]))[4]["tau"] == 1e-3
+    assert env.step(np.array([-0.2 * scale]))[4]["tau"] == pytest.approx(-2e-4)
     with pytest.raises(ValueError, match="invalid action"):
         env.step(np.array([np.nan]))
 

@@ -62,7 +62,9 @@ def test_slew_limited_torque_matches_the_reference_ramp(backend):
     """tau_rate_max: the applied torque ramps toward each command at that rate (both backends
     against tests/reference.py's piecewise solve), never faster."""
     rate, (steps, limit) = 0.05, LIMIT[backend]  # N m/s: a full swing of ±1e-3 N m takes 4 steps
-    env = EllipticCylinderEnv(task="h2v", backend=backend, action_type="continuous", tau_rate_max=rate)
+    env = EllipticCylinderEnv(
+        task="h2v", backend=backend, action_type="continuous", action_units="si", tau_rate_max=rate
+    )
     torques = np.random.default_rng(4).choice([-1e-3, -3e-4, 0.0, 6e-4, 1e-3], steps).astype(np.float32)
     infos = run(env, [np.array([u]) for u in torques])
     commanded = np.clip(torques.astype(float), -1e-3, 1e-3)  # float32's 1e-3 is a hair above: saturated
@@ -78,7 +80,7 @@ def test_slew_limited_torque_matches_the_reference_ramp(backend):
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 def test_continuous_field_angle_and_applied_torque(backend):
     plant = Plant(actuation="field", magnet_angle=0.4, actuator_lag=5e-3)
-    env = EllipticCylinderEnv(task="h2v", backend=backend, plant=plant, action_type="continuous")
+    env = EllipticCylinderEnv(task="h2v", backend=backend, plant=plant, action_type="continuous", action_units="si")
     assert env.action_space.low[0] == pytest.approx(-math.pi) and env.action_space.high[0] == pytest.approx(math.pi)
     env.reset()
     rng = np.random.default_rng(1)
@@ -108,7 +110,13 @@ def test_a_held_field_holds_the_angle_where_its_torque_meets_gravity(backend):
     """Statics: the cylinder comes to rest where τ_max sin(ψ − θ − φ_m) = τ_p(θ) (solved here by brentq)."""
     magnet, psi = 0.3, 1.2
     env = EllipticCylinderEnv(
-        task="h2v", backend=backend, actuation="field", magnet_angle=magnet, viscous=2e-4, action_type="continuous"
+        task="h2v",
+        backend=backend,
+        actuation="field",
+        magnet_angle=magnet,
+        viscous=2e-4,
+        action_type="continuous",
+        action_units="si",
     )
 
     def balance(theta):

@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mjcyl
-from mjcyl.wrappers import AngleOnly, Latency, RandomPlant, SensorNoise
+from mjcyl.wrappers import AngleOnly, BoundedObservation, Latency, RandomPlant, SensorNoise
 
 WRAPPERS = {
     "noise": lambda env: SensorNoise(env, 2e-3, 0.05),
@@ -18,6 +18,8 @@ WRAPPERS = {
     "latency 1": lambda env: Latency(env, 1),
     "latency 2": lambda env: Latency(env, 2),
     "stack": lambda env: Latency(AngleOnly(SensorNoise(RandomPlant(env, {"a": (0.028, 0.036)}), 2e-3, 0.05)), 2),
+    "bounded": BoundedObservation,
+    "bounded stack": lambda env: BoundedObservation(Latency(SensorNoise(env, 2e-3, 0.05), 1), speed_scale=10.0),
 }
 
 
@@ -51,3 +53,16 @@ def test_each_wrapper_passes_check_env_and_rebuilds_from_its_spec(backend, actio
         one, other = env.step(action), again.step(action)
         np.testing.assert_array_equal(one[0], other[0])
         assert one[1:4] == other[1:4]
+
+
+def test_the_bounded_observation_is_the_error_on_the_circle_and_the_speed_through_tanh():
+    """By hand: θ = θ_ref + 3π/2 (three quarters of a turn past the target) at 8 rad/s is
+    (cos, sin) = (0, −1) and tanh(8 / the plant's speed scale, 16.64 rad/s for the default cylinder)."""
+    import math
+
+    env = BoundedObservation(gym.make(mjcyl.ENV_ID, task="h2v", backend="analytic"))
+    obs, _ = env.reset(options={"theta0": math.pi / 2 + 3 * math.pi / 2, "omega0": 8.0})
+    np.testing.assert_allclose(obs, [0.0, -1.0, math.tanh(8.0 / 16.641)], atol=1e-5)
+    assert env.observation_space.contains(obs) and BoundedObservation(AngleOnly(env.env)).observation_space.shape == (
+        2,
+    )

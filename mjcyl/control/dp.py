@@ -106,10 +106,8 @@ def default_grid(plant: Plant, theta0: float, theta_ref: float, shape: tuple[int
 
 
 def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
-    """|ω| [rad/s] at rest height with the energy of an upright plus π/2 rad of full torque: about the
-    fastest an episode of any task gets."""
-    surplus = cylinder.potential_energy(math.pi / 2) - cylinder.potential_energy(0.0) + tau_max * math.pi / 2
-    return math.sqrt(2.0 * surplus / cylinder.inertia(0.0))
+    """EllipticCylinder.speed_scale: the grid's |ω| and the networks' speed unit."""
+    return cylinder.speed_scale(tau_max)
 
 
 @dataclass

@@ -410,13 +410,9 @@ class SensorEvaluation(Evaluation):
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
         plants = list(env.plants)  # this episode's cylinders (an env whose episode ends draws another)
-        tau_max = env.plant.tau_max
 
-        def act(obs: np.ndarray) -> np.ndarray:
-            actions = policy_actions(self.model, obs)
-            if env.action_type == "continuous":  # in τ_max: each cylinder's own
-                return (actions * tau_max).reshape(env.num_envs, 1)
-            return actions
+        def act(obs: np.ndarray) -> np.ndarray:  # continuous: in τ_max, as the env takes them
+            return policy_actions(self.model, obs).reshape(env.num_envs, -1)
 
         theta, tau, lengths = play(env, obs, info, act, env.episode_steps)
         each = [  # an episode whose contact broke is charged (mjcyl.metrics)

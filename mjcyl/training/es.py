@@ -248,14 +248,13 @@ class ActorEpisodes:
         obs, info = env.reset(seed=0)
         env.lag[:] = np.tile(self.lags, p)
         obs = env._observation()  # with each env's lag from its first reading on (all readings are the start's)
-        tau_max = self.plant.tau_max
 
-        def act(obs: np.ndarray) -> np.ndarray:
+        def act(obs: np.ndarray) -> np.ndarray:  # in τ_max, as the env takes them
             x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
             for j in range(len(self.layers)):
                 x = layer(j, x)
                 x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
-            return (x.reshape(p * n).numpy().astype(np.float64) * tau_max).reshape(-1, 1)
+            return x.reshape(p * n, 1).numpy().astype(np.float64)
 
         with torch.no_grad():
             theta, _, lengths = play(env, obs, info, act, self.steps)

@@ -49,20 +49,14 @@ from mjcyl.training.td3 import SearchTD3
 from mjcyl.vec_env import AnalyticVecEnv, Starts
 
 
-class TorqueUnits(VecEnvWrapper):
-    """The continuous algorithms' action: a torque in units of each env's τ_max, Box(−1, 1) (what
-    their policies put out, and the scale PPO's Gaussian needs), with the reward less
-    `penalty` · |a_k − a_(k−1)| (in the env's reward units, before `reward_scale`; a_(−1) = 0 at a start)."""
+class ActionPenalty(VecEnvWrapper):
+    """The reward less `penalty` · |a_k − a_(k−1)| for the continuous algorithms (a in τ_max, the envs'
+    units; in the env's reward units, before `reward_scale`; a_(−1) = 0 at a start)."""
 
-    def __init__(self, venv: VecEnv, penalty: float = 0.0, reward_scale: float = 1.0) -> None:
-        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), np.float32))
+    def __init__(self, venv: VecEnv, penalty: float, reward_scale: float = 1.0) -> None:
+        super().__init__(venv)
         self.penalty, self.reward_scale = penalty, reward_scale
         self.last = np.zeros(venv.num_envs)
-
-    def tau_max(self) -> np.ndarray | float:
-        if isinstance(self.venv, AnalyticVecEnv):
-            return self.venv.env.plant.tau_max  # each env's this episode (an array with ranges)
-        return np.array(self.venv.get_attr("tau_max"))
 
     def reset(self) -> VecEnvObs:
         self.last[:] = 0.0
@@ -70,12 +64,11 @@ class TorqueUnits(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         self.actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0)
-        self.venv.step_async((self.actions * self.tau_max()).reshape(self.num_envs, 1))
+        self.venv.step_async(actions)
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
-        if self.penalty:
-            rewards = rewards - (self.reward_scale * self.penalty * np.abs(self.actions - self.last)).astype(np.float32)
+        rewards = rewards - (self.reward_scale * self.penalty * np.abs(self.actions - self.last)).astype(np.float32)
         self.last = np.where(dones, 0.0, self.actions)
         return obs, rewards, dones, infos
 
@@ -155,8 +148,8 @@ def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> 
             return TrainingStarts(env, region, config.reward_scale)
 
         venv = DummyVecEnv([one] * config.n_envs)
-    if config.algo != "dqn":
-        venv = TorqueUnits(venv, config.action_penalty, config.reward_scale)
+    if config.algo != "dqn" and config.action_penalty:
+        venv = ActionPenalty(venv, config.action_penalty, config.reward_scale)
     return VecMonitor(venv)
 
 
