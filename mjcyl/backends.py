@@ -44,14 +44,14 @@ def safe_speeds(plant: Plant) -> np.ndarray:
     theta = SAFE_ANGLES[None, :, None, None]
     tau = np.array([-1.0, 1.0])[:, None] * np.reshape(plant.tau_max, -1)  # (torque sign, plant)
     # θ̇ > 0 only: (θ, −θ̇, −τ) mirrors (π − θ, θ̇, τ) with N alike and F reversed, and the grid is symmetric
-    normal, friction = plant._forces(theta, u, tau)  # (3 speeds, θ, torque sign, plant)
+    normal, friction = (np.asarray(f) for f in plant._forces(theta, u, tau))  # (3 speeds, θ, torque sign, plant)
     margin = 0.9 * plant.friction * normal
     first = np.full(normal.shape[1:], np.inf)
     for q in (normal - 0.1 * plant.mass * plant.g, margin - friction, margin + friction):  # each must stay > 0
         c = 0.5 * (q[0] - 2.0 * q[1] + q[2])
         b = q[1] - q[0] - 3.0 * c
         first = np.minimum(first, _first_negative(q[0] - b - c, b, c, SAFE_SPEEDS[0]))
-    worst = first.reshape(-1, first.shape[-1]).min(axis=0)
+    worst = first.reshape(-1, tau.shape[-1]).min(axis=0)  # the last axis: the plants
     return np.where(worst > SAFE_SPEEDS[1], np.inf, np.maximum(0.0, 0.9 * (worst - SAFE_SPEEDS[0])))
 
 
@@ -93,14 +93,13 @@ class AnalyticBackend:
     def reset(self, theta: float, omega: float) -> None:
         self.theta, self.omega, self.x, self.time = float(theta), float(omega), 0.0, 0.0
         self.actuator = self.plant.off()
-        self.broke = None  # what the contact did where the rolling model stopped holding
+        self.broke: str | None = None  # what the contact did where the rolling model stopped holding
 
     def step(self, command: tuple[float, ...]) -> None:
         p = self.plant
         start = (self.theta, self.omega, self.x, self.actuator)
-        self.theta, self.omega, self.x, self.actuator = p.advance(
-            *start[:3], command, start[3], self.control_dt, self.substeps
-        )
+        theta, omega, x, self.actuator = p.advance(*start[:3], command, start[3], self.control_dt, self.substeps)
+        self.theta, self.omega, self.x = float(theta), float(omega), float(x)
         self.time += self.control_dt
         if max(abs(start[1]), abs(self.omega)) >= self.safe_speed:
             self.broke = self._check_substeps(start, command)
@@ -112,22 +111,24 @@ class AnalyticBackend:
         dt = self.control_dt / self.substeps
         for _ in range(self.substeps):
             theta, omega, x, actuator = self.plant.advance(theta, omega, x, command, actuator, dt, 1)
-            label = self.plant.contact(*self.plant.contact_forces(theta, omega, actuator))
+            normal, friction = self.plant.contact_forces(theta, omega, actuator)
+            label = self.plant.contact(float(normal), float(friction))
             if label != "rolling":
                 return label
         return None
 
     @property
     def z(self) -> float:
-        return self.plant.cylinder.center_height(self.theta)
+        return float(self.plant.cylinder.center_height(self.theta))
 
     @property
     def actuator_torque(self) -> float:
-        return self.plant.applied_torque(self.theta, self.actuator)
+        return float(self.plant.applied_torque(self.theta, self.actuator))
 
     @property
     def contact_force(self) -> tuple[float, float]:
-        return self.plant.contact_forces(self.theta, self.omega, self.actuator)
+        normal, friction = self.plant.contact_forces(self.theta, self.omega, self.actuator)
+        return float(normal), float(friction)
 
     def contact(self, normal: float, friction: float) -> str:
         """What the contact does at the end of the step, or where it first stopped rolling within it."""
@@ -165,7 +166,7 @@ class MujocoBackend:
         # Start touching the plane and rolling without slip, so no impact or slip transient.
         cylinder = self.plant.cylinder
         vx, vz = cylinder.center_velocity(theta, omega)
-        self.physics.set_state(theta, omega, 0.0, cylinder.center_height(theta), vx, vz)
+        self.physics.set_state(theta, omega, 0.0, float(cylinder.center_height(theta)), float(vx), float(vz))
         self._theta0 = float(theta)
         self._slid = self._rolled = self._slipped = 0.0
 
@@ -175,12 +176,14 @@ class MujocoBackend:
         self._slipped = self._slip()  # once per step: the Fourier series of ∫h costs 10 µs
         self._slid = abs(self._slipped - before)
         self._rolled = (
-            abs(self.plant.cylinder.rolled_distance(self.theta, theta)) if self.plant.rolling_resistance else 0.0
+            float(np.abs(self.plant.cylinder.rolled_distance(self.theta, theta)))
+            if self.plant.rolling_resistance
+            else 0.0
         )
 
     def _slip(self) -> float:
         """x minus the no-slip rolled distance since reset [m]."""
-        return self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0)
+        return float(self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0))
 
     @property
     def theta(self) -> float:
@@ -204,7 +207,7 @@ class MujocoBackend:
 
     @property
     def actuator_torque(self) -> float:
-        return self.plant.applied_torque(self.theta, self.physics.actuator_state)
+        return float(self.plant.applied_torque(self.theta, self.physics.actuator_state))
 
     @property
     def contact_force(self) -> tuple[float, float]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, ClassVar
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -121,7 +121,7 @@ class EllipticCylinderEnv(gym.Env):
     reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}  # noqa: RUF012 (Env's)
 
     def __init__(
         self,
@@ -169,7 +169,7 @@ class EllipticCylinderEnv(gym.Env):
         self.episode_steps = episode_steps
         self.cylinder = self.plant.cylinder
         if backend == "mujoco":
-            self.backend = MujocoBackend(self.plant, CONTROL_DT)
+            self.backend: MujocoBackend | AnalyticBackend = MujocoBackend(self.plant, CONTROL_DT)
         else:
             self.backend = AnalyticBackend(self.plant, CONTROL_DT, ANALYTIC_SUBSTEPS)
         self.tau_max = self.backend.tau_max
@@ -180,7 +180,7 @@ class EllipticCylinderEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-big, big, shape=(3,), dtype=np.float32)
         self._steps = 0
         self._diverged = False
-        self._broken = None  # how the contact broke, once it did
+        self.broken = None  # how the contact broke, once it did
         self._obs = self._observation()
 
     # -- Gymnasium API -----------------------------------------------------------------------
@@ -197,15 +197,15 @@ class EllipticCylinderEnv(gym.Env):
         self._tau = 0.0
         self._steps = 0
         self._diverged = False
-        self._broken = None
+        self.broken = None
         self._obs = self._observation()
         return self._obs.copy(), self._info(0.0)
 
     def step(self, action):
         if self._diverged:
             raise RuntimeError("the episode diverged; call reset() before step()")
-        if self._broken:
-            raise RuntimeError(f"the contact broke ({self._broken}): the episode ended; call reset() before step()")
+        if self.broken:
+            raise RuntimeError(f"the contact broke ({self.broken}): the episode ended; call reset() before step()")
         command, tau = self.command(action)
         self.backend.step(command)
         self._tau = tau
@@ -227,9 +227,20 @@ class EllipticCylinderEnv(gym.Env):
         terminated = info.get("contact", "rolling") != "rolling"  # no contact label once diverged
         charge = 0.0
         if terminated:
-            self._broken = info["contact"]
+            self.broken = info["contact"]
             penalty = terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
-            charge = float(self.contact_charge(penalty, self._steps, self.tau_max))
+            charge = float(
+                contact_charge(
+                    self._reward,
+                    self.theta_ref,
+                    self.theta0,
+                    self.reward_floor,
+                    self.episode_steps,
+                    penalty,
+                    self._steps,
+                    self.tau_max,
+                )
+            )
         info["reward_charge"] = charge
         return self._obs.copy(), float(max(reward, self.reward_floor)) + charge, terminated, truncated, info
 
@@ -249,13 +260,6 @@ class EllipticCylinderEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    def contact_charge(self, penalty: float, steps: int, tau_max: float) -> float:
-        """What a step that breaks the contact adds to its reward (Rewards), after `steps` steps, where
-        its penalty (the reward's "otherwise" branch) is `penalty`: floats, or arrays (the vector env's)."""
-        return contact_charge(
-            self._reward, self.theta_ref, self.theta0, self.reward_floor, self.episode_steps, penalty, steps, tau_max
-        )
 
     # -- helpers -----------------------------------------------------------------------------
     def _episode_plant(self, parameters: dict) -> Plant:
@@ -295,7 +299,8 @@ class EllipticCylinderEnv(gym.Env):
             tau = float(np.clip(value[0], -self.tau_max, self.tau_max))
             return (tau,), tau
         psi = float(np.clip(value[0], -math.pi, math.pi))
-        return self.plant.field_toward(psi), self.tau_max * math.sin(psi - self.backend.theta - self.plant.magnet_angle)
+        field_command = cast(tuple[float, float], self.plant.field_toward(psi))  # a float angle: floats
+        return field_command, self.tau_max * math.sin(psi - self.backend.theta - self.plant.magnet_angle)
 
     @property
     def action_scale(self) -> float:
@@ -307,7 +312,7 @@ class EllipticCylinderEnv(gym.Env):
 
     def _info(self, tau: float) -> dict:
         b = self.backend
-        info = {
+        info: dict[str, Any] = {
             "theta": b.theta,
             "omega": b.omega,
             "tau": tau,

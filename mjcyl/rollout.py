@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from typing import cast
+
+import gymnasium as gym
 import numpy as np
 
 from mjcyl.control.base import Controller
@@ -13,12 +16,14 @@ from mjcyl.wrappers import measured
 __all__ = ["Trajectory", "rollout"]
 
 
-def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None = 0) -> Trajectory:
+def rollout(env: gym.Env, controller: Controller, seed: int | None = 0) -> Trajectory:
     """One whole episode (env.episode_steps steps, or until it diverges or its contact breaks) from the
     env's start state.
     The controller acts on what the sensor measured (`mjcyl.wrappers`: noise, latency; the true
     state where the env has no sensor wrapper); the trajectory is the true one."""
     base = env.unwrapped
+    if not isinstance(base, EllipticCylinderEnv):
+        raise TypeError(f"rollout plays an EllipticCylinderEnv (wrapped or not), got {type(base).__name__}")
     if controller.action_type != base.action_type:
         raise ValueError(f"controller gives {controller.action_type} actions but the env takes {base.action_type} ones")
     _, info = env.reset(seed=seed)
@@ -27,13 +32,14 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
     x, z = [info["x"]], [info["z"]]
     ended = False
     while not ended:
-        reading = measured(info)
-        if reading[1] is None and not getattr(controller, "estimates", False):
+        theta_read, omega_read = measured(info)
+        if omega_read is None and not getattr(controller, "estimates", False):
             raise ValueError(
                 "the sensor gives no angular speed (AngleOnly): the controllers need an estimator of it "
                 "(mjcyl.control.estimator.Estimated)"
             )
-        action = controller(*reading)
+        # None only for a controller that estimates the speed (checked above)
+        action: float | int | np.ndarray = controller(theta_read, cast(float, omega_read))
         if base.action_type == "continuous":  # the controller's SI torque (or field angle) in the env's units
             action = np.array([action / base.action_scale], dtype=np.float32)
         _, _, terminated, truncated, info = env.step(action)
@@ -59,6 +65,6 @@ def rollout(env: EllipticCylinderEnv, controller: Controller, seed: int | None =
         tau_max=base.tau_max,
         diverged=bool(infos and infos[-1]["diverged"]),
         info=infos,
-        broke=base._broken,
+        broke=base.broken,
         episode_steps=base.episode_steps,
     )

@@ -237,13 +237,13 @@ class AnalyticVectorEnv(VectorEnv):
     def _state_info(self, tau: np.ndarray) -> dict[str, np.ndarray]:
         """The env's info of every env's state now (the contact as read at the end of the step)."""
         plant = self.plant
-        normal, friction = plant.contact_forces(self.theta, self.omega, self.actuator)
+        normal, friction = (np.asarray(f) for f in plant.contact_forces(self.theta, self.omega, self.actuator))
         return {
             "theta": self.theta.copy(),
             "omega": self.omega.copy(),
             "tau": tau,
             "x": self.x.copy(),
-            "z": plant.cylinder.center_height(self.theta),
+            "z": np.asarray(plant.cylinder.center_height(self.theta)),
             "time": self.time.copy(),
             "diverged": np.zeros(self.num_envs, dtype=bool),
             "tau_applied": np.array(plant.applied_torque(self.theta, self.actuator), dtype=float),
@@ -266,7 +266,8 @@ class AnalyticVectorEnv(VectorEnv):
         found = np.zeros(fast.size, dtype=bool)
         for _ in range(ANALYTIC_SUBSTEPS):
             theta, omega, x, actuator = sub.advance(theta, omega, x, held, actuator, CONTROL_DT / ANALYTIC_SUBSTEPS, 1)
-            label = contact_labels(sub, *sub.contact_forces(theta, omega, actuator))
+            normal, friction = (np.asarray(f) for f in sub.contact_forces(theta, omega, actuator))
+            label = contact_labels(sub, normal, friction)
             new = ~found & (label != "rolling")
             contact[fast[new]] = label[new]
             found |= new
@@ -416,7 +417,7 @@ def _sb3_adapter() -> type:
             self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)
             super().__init__(n_envs, self.env.single_observation_space, self.env.single_action_space)
             self.render_mode = None
-            self._actions = None
+            self._actions: np.ndarray | None = None
 
         def reset(self) -> np.ndarray:
             obs, _ = self.env.reset(seed=self._seeds[0])  # VecEnv.seed() stores seeds for the next reset

@@ -136,10 +136,11 @@ class BoundedObservation(gym.ObservationWrapper, RecordConstructorArgs):
             raise ValueError(f"speed_scale must be a finite number > 0 rad/s, got {speed_scale!r}")
         RecordConstructorArgs.__init__(self, speed_scale=speed_scale)
         gym.ObservationWrapper.__init__(self, env)
-        size = env.observation_space.shape[0]
+        shape = env.observation_space.shape or ()
+        size = shape[0] if len(shape) == 1 else 0
         if size not in (2, 3):
             raise ValueError(f"BoundedObservation reads [θ, θ̇, θ_ref] or [θ, θ_ref]; this env gives {size} numbers")
-        plant = env.unwrapped.plant
+        plant = env.get_wrapper_attr("plant")
         self.speed_scale = float(speed_scale or plant.cylinder.speed_scale(plant.tau_max))
         self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
 
@@ -156,7 +157,7 @@ class RandomPlant(gym.Wrapper, RecordConstructorArgs):
     from the env's generator; the others are the env's. Values a reset's own options name win."""
 
     def __init__(self, env: gym.Env, ranges: dict[str, tuple[float, float]]) -> None:
-        checked = check_ranges(ranges, env.unwrapped.base_plant)
+        checked = check_ranges(ranges, env.get_wrapper_attr("base_plant"))
         RecordConstructorArgs.__init__(self, ranges=checked)
         gym.Wrapper.__init__(self, env)
         self.ranges = dict(checked)
