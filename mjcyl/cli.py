@@ -220,7 +220,7 @@ def _robustness(args: argparse.Namespace) -> int:
     import json
 
     from mjcyl.files import write_atomic
-    from mjcyl.robustness import SWEEPS, robustness, table
+    from mjcyl.study.robustness import SWEEPS, robustness, table
 
     out = _folder(args, args.out)
     summary = robustness(
@@ -509,7 +509,7 @@ def _add_executor_options(parser: argparse.ArgumentParser, what: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mjcyl.robustness import SWEEPS
+    from mjcyl.study.robustness import SWEEPS
     from mjcyl.tasks import TASKS
 
     parser = argparse.ArgumentParser(prog="mjcyl", description=__doc__)

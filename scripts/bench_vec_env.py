@@ -3,7 +3,7 @@
     python scripts/bench_vec_env.py [--envs 1024] [--seconds 3]
 
 Two cases, both action types: ideal envs (the default cylinder, a perfect sensor), and the lab
-set's (mjcyl.robustness.LAB: cylinders drawn from its ranges at each episode start, its sensor
+set's (mjcyl.lab.LAB: cylinders drawn from its ranges at each episode start, its sensor
 noise and latency, 5 ms of actuator lag). Episodes end as the env's do (time limit, broken
 contact) and restart in the same step. Run it on an otherwise idle machine; the README quotes it.
 """
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from mjcyl.robustness import LAB
+from mjcyl.lab import LAB
 from mjcyl.vec_env import AnalyticVectorEnv
 
 

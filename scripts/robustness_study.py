@@ -1,5 +1,5 @@
 """The robustness study of docs/robustness.md: SU, the nominal DP, the shipped DQN and the robust DQN,
-each designed for the nominal cylinder, on the four tasks and both backends (mjcyl.robustness).
+each designed for the nominal cylinder, on the four tasks and both backends (mjcyl.study.robustness).
 
     python scripts/robustness_study.py [--out robustness-study] [--workers 2] [--backends analytic mujoco]
                                        [--tasks v2v h2v h2h v2h] [--report-only]
@@ -44,7 +44,7 @@ def summary_path(out: Path, label: str, task: str, backend: str) -> Path:
 def run(out: Path, tasks, backends, labels, workers: int) -> None:
     from mjcyl.control.trained import shipped_policy
     from mjcyl.files import write_atomic
-    from mjcyl.robustness import robustness, table
+    from mjcyl.study.robustness import robustness, table
 
     for backend in backends:
         for task in tasks:
@@ -85,7 +85,7 @@ def figures(found: dict, docs: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mjcyl.robustness import SWEEPS, UNITS
+    from mjcyl.study.robustness import SWEEPS, UNITS
 
     paths = []
     for axis in SWEEPS:
@@ -142,7 +142,7 @@ def lab_table(found: dict) -> str:
 
 def sweep_table(found: dict, backend: str = "analytic") -> str:
     """Per axis and controller: the values at which it fails, over the four tasks."""
-    from mjcyl.robustness import SWEEPS
+    from mjcyl.study.robustness import SWEEPS
 
     lines = ["| axis | " + " | ".join(CONTROLLERS) + " |", "|---|" + "---|" * len(CONTROLLERS)]
     for axis in SWEEPS:

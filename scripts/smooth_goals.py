@@ -5,7 +5,7 @@
 Per policy and backend: ISE against the DP with 21 torque levels (goal ≤ 1.05 ×), the error band in
 the hold (≤ 2 mrad), settling time against the paper's RL, torque variation against the shipped
 DQN's (≤ 1/10), and whether it still holds with one control step of sensor latency (settled by 3 s,
-to the end: the lab set's success in mjcyl.robustness). A run
+to the end: the lab set's success in mjcyl.lab). A run
 folder stands for its best.zip. The DP tables are solved once per task and cached.
 """
 
@@ -18,8 +18,8 @@ from mjcyl.control import make_controller
 from mjcyl.control.policy_file import read_spec
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.evaluate import evaluate
+from mjcyl.lab import SUCCESS_BY
 from mjcyl.paper import PAPER_RL
-from mjcyl.robustness import SUCCESS_BY
 from mjcyl.rollout import rollout
 from mjcyl.training.config import SMOOTH_HOLD
 from mjcyl.wrappers import Latency

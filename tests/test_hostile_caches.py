@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjcyl.robustness import Case
 from mjcyl.study import Cell, load_cell, run_cells
+from mjcyl.study.cases import Case
 from mjcyl.study.cells import RUNS_LOG, TRAJECTORY_FIELDS, cell_path, is_done, load_runs, record_run, store_cell
 from mjcyl.study.grid import BACKENDS
 

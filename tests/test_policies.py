@@ -9,9 +9,10 @@ from mjcyl.control import make_controller
 from mjcyl.control.dp import cached_solve
 from mjcyl.control.trained import shipped_continuous
 from mjcyl.env import EllipticCylinderEnv
+from mjcyl.lab import SUCCESS_BY
 from mjcyl.paper import PAPER_RL, beats_paper_rl
-from mjcyl.robustness import SUCCESS_BY, lab_cases, run_case
 from mjcyl.rollout import rollout
+from mjcyl.study.robustness import lab_cases, run_case
 from mjcyl.tasks import TASKS
 from mjcyl.wrappers import Latency
 

@@ -10,9 +10,11 @@ from analytic import Plant
 from mjcyl.cli import main
 from mjcyl.control import Quantized, SwingUpLQR
 from mjcyl.env import EllipticCylinderEnv
-from mjcyl.robustness import LAB, NOMINAL, Case, lab_cases, run_case, sweep_case
+from mjcyl.lab import LAB, NOMINAL
 from mjcyl.rollout import rollout
+from mjcyl.study.cases import Case
 from mjcyl.study.cells import load_runs
+from mjcyl.study.robustness import lab_cases, run_case, sweep_case
 from mjcyl.wrappers import Latency, SensorNoise
 
 

@@ -16,12 +16,12 @@ import torch
 from stable_baselines3 import DQN
 
 from analytic import Plant
+from mjcyl.control.features import TaskScaling
 from mjcyl.control.trained import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
 from mjcyl.training.callbacks import EpisodeEpsilon, StoppingRule
-from mjcyl.training.features import TaskScaling
 
 # The fast config, shrunk so a test run takes seconds.
 TINY = FAST.replace(learning_starts=1000, eval_freq=2000, checkpoint_freq=4000, buffer_size=50_000, patience=-1)

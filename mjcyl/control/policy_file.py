@@ -10,7 +10,7 @@ of them SB3 writes readable copies of the fields, which say the network's archit
 weights through `torch.load(weights_only=True)`, which loads tensors and refuses anything else. It
 rebuilds the network with SB3's own classes (a DQN's `QNetwork`; SAC's, TD3's or PPO's whole
 policy) from an architecture it checks against what it knows how to build (MLPs of whitelisted
-activations on the flat observation or on mjcyl.training.features.TaskScaling, plain numbers and
+activations on the flat observation or on mjcyl.control.features.TaskScaling, plain numbers and
 flags), so the actions are those SB3's load would give, bit for bit. The algorithm is the policy
 class's (PPO's is SB3's ActorCriticPolicy). A file it cannot read that way is refused with a
 message naming `--trust-policy`, which loads it with SB3 for a user who trusts its author.
@@ -41,7 +41,8 @@ ACTIVATIONS = {
     f"<class 'torch.nn.modules.activation.{name}'>": getattr(torch.nn, name)
     for name in ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid")
 }
-TASK_SCALING = "<class 'mjcyl.training.features.TaskScaling'>"
+# TaskScaling as SB3 records it: at mjcyl.control.features, or where it was before (older files)
+TASK_SCALING = ("<class 'mjcyl.control.features.TaskScaling'>", "<class 'mjcyl.training.features.TaskScaling'>")
 FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
 STRUCTURE_KEYS = {"net_arch", "activation_fn", "features_extractor_class", "features_extractor_kwargs"}
 IGNORED_KEYS = {"normalize_images", "optimizer_class", "optimizer_kwargs"}  # none changes the greedy action
@@ -248,7 +249,7 @@ def policy_spec(data: dict) -> PolicyFile:
         raise UnsafePolicyError(f"activation {kwargs.get('activation_fn')!r} is not one of {_names()}; {TRUST_HINT}")
     extractor = kwargs.get("features_extractor_class", FLATTEN)
     features_kwargs = kwargs.get("features_extractor_kwargs") or {}
-    if extractor == TASK_SCALING:
+    if extractor in TASK_SCALING:
         features = "task_scaling"
         numbers = {"theta_ref", "span", "omega_scale", "brake", "extra"}
         ok = set(features_kwargs) <= numbers and {"theta_ref", "span", "omega_scale"} <= set(features_kwargs)
@@ -285,7 +286,7 @@ def build_q_network(spec: PolicyFile, weights: dict | None, path: Path) -> torch
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
     from stable_baselines3.dqn.policies import QNetwork
 
-    from mjcyl.training.features import TaskScaling
+    from mjcyl.control.features import TaskScaling
 
     space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
     extractor: BaseFeaturesExtractor
@@ -319,7 +320,7 @@ def build_policy(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
 
-    from mjcyl.training.features import TaskScaling
+    from mjcyl.control.features import TaskScaling
 
     space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
     actions = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcyl.files import json_default, no_constant, read_npz, write_atomic
+from mjcyl.study.cases import Case  # the robustness study stores its cases here too
 from mjcyl.study.grid import BACKENDS, Cell
 
 TRAJECTORY_FIELDS = ("t", "theta", "omega", "tau", "x", "z")
@@ -40,7 +41,7 @@ EVALUATION_FIELDS = {
     "steps": (int,),
 }
 TRAINING_FIELDS = {"config": (str,), "best": (dict, type(None)), "criterion": (dict, type(None)), "curve": (dict,)}
-CASE_FIELDS = {"success": (bool,), "ise": NUMBER, "settling_time": MAYBE_NUMBER}  # mjcyl.robustness's cases
+CASE_FIELDS = {"success": (bool,), "ise": NUMBER, "settling_time": MAYBE_NUMBER}  # mjcyl.study.robustness's cases
 RUN_FIELDS = {
     "started": (str,),
     "wall_s": NUMBER,
@@ -185,7 +186,7 @@ def _recorded_cell(record: dict, key: str, expected: Cell | None):
     fields = record.get("cell")
     if record.get("key") != key or not isinstance(fields, dict):
         raise ValueError(f"it is not the record of the cell {key}: its key is {record.get('key')!r}")
-    kind = type(expected) if expected is not None else Cell if "method" in fields else _case_type()
+    kind = type(expected) if expected is not None else Cell if "method" in fields else Case
     try:
         stored = kind(**{name: _tuples(value) for name, value in fields.items()})
         stored_key = stored.key
@@ -351,12 +352,6 @@ def _check_fields(values: object, fields: dict[str, tuple[type, ...]], what: str
 def _tuples(value):
     """JSON lists back as the tuples a cell's fields hold (a robustness Case's plant)."""
     return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
-
-
-def _case_type() -> type:
-    from mjcyl.robustness import Case  # the robustness study stores its cases here too
-
-    return Case
 
 
 def _read_columns(path: Path, names: tuple[str, ...]) -> dict[str, list]:

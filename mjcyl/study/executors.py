@@ -33,7 +33,7 @@ from mjcyl.study.cells import is_done, mark_interrupted, record_run, run_cell, r
 from mjcyl.study.grid import Cell
 
 if TYPE_CHECKING:
-    from mjcyl.robustness import Case
+    from mjcyl.study.cases import Case
 
 try:
     import fcntl

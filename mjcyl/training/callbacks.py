@@ -262,7 +262,7 @@ class Evaluation(BaseCallback):
     (a CSV row per evaluation); best.zip and the stop are the StoppingRule's. With `hold_band` [rad]
     > 0, beating the paper also asks for a hold within it (the error band), and with `hold_latency`
     > 0 for a second episode, its sensor that many steps late, that settles too (by 3 s, to the end:
-    the lab set's success in mjcyl.robustness). The first evaluation
+    the lab set's success in mjcyl.lab). The first evaluation
     that beats the paper, and the stop, are said above the progress bar."""
 
     def __init__(
@@ -310,7 +310,7 @@ class Evaluation(BaseCallback):
         held = not self.hold_band or metrics["error_band"] <= self.hold_band
         beats = held and beats_paper_rl(env.task, metrics, c.mass, c.a, c.b)
         if beats and self.hold_latency:  # only then: the second episode costs as much as the first
-            from mjcyl.robustness import SUCCESS_BY
+            from mjcyl.lab import SUCCESS_BY
             from mjcyl.wrappers import Latency
 
             late = rollout(Latency(env, self.hold_latency), controller).metrics()["settling_time"]
@@ -400,7 +400,7 @@ class SensorEvaluation(Evaluation):
     time and error band; beats_paper is "every cylinder settled by 3 s" (the lab set's success), so best.zip is the
     policy with the least mean ISE among those that hold every cylinder."""
 
-    SEED = 12345  # not the lab set's (mjcyl.robustness.LAB.seed)
+    SEED = 12345  # not the lab set's (mjcyl.lab.LAB.seed)
 
     def evaluate(self) -> dict:
         from mjcyl.metrics import episode_metrics

@@ -12,9 +12,9 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mjcyl.control.features import INPUTS
 from mjcyl.control.trained import ALGORITHMS
-from mjcyl.robustness import LAB
-from mjcyl.training.features import INPUTS
+from mjcyl.lab import LAB
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,7 @@ class TrainConfig:
     explore_margin: float  # rad: that region is θ0…θ_ref widened by this on each side, |ω| to the task's speed scale
     # -- network -----------------------------------------------------------------------------
     net_arch: tuple[int, ...]  # hidden layers of the Q-network (ReLU)
-    inputs: str  # what the network sees (mjcyl.training.features): "raw" observation, "scaled"
+    inputs: str  # what the network sees (mjcyl.control.features): "raw" observation, "scaled"
     # ((θ − θ_ref)/|θ_ref − θ0|, ω/ω_scale), or "switching": scaled plus the time-optimal switching function
     # -- the learner (SB3's arguments of these names; DQN's, and the off-policy SAC/TD3's) --------
     learning_rate: float  # Adam
@@ -213,7 +213,7 @@ FAST = TrainConfig(
 
 ROBUST = FAST.replace(
     name="robust",
-    # issue: domain randomization over the lab set's distribution (mjcyl.robustness.LAB), its lag fixed
+    # issue: domain randomization over the lab set's distribution (mjcyl.lab.LAB), its lag fixed
     ranges=(*LAB.ranges, ("actuator_lag", LAB.actuator_lag, LAB.actuator_lag)),
     sensor_noise=LAB.sensor_noise,  # issue: the lab's sensor, σθ 2 mrad and σω 0.05 rad/s
     latency=LAB.latency,  # issue: the lab sensor's one step

@@ -27,11 +27,11 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from analytic import Plant
 from mjcyl.control.dp import speed_scale
+from mjcyl.control.features import TaskScaling
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default, write_atomic
 from mjcyl.tasks import get_task
-from mjcyl.training import es
 from mjcyl.training.callbacks import (
     Checkpoint,
     CheckpointError,
@@ -44,7 +44,7 @@ from mjcyl.training.callbacks import (
     save_atomic,
 )
 from mjcyl.training.config import FAST, TrainConfig
-from mjcyl.training.features import TaskScaling
+from mjcyl.training.es import polish, settle_by
 from mjcyl.training.td3 import SearchTD3
 from mjcyl.vec_env import AnalyticVecEnv, Starts
 
@@ -172,7 +172,7 @@ def algorithm(config: TrainConfig):
 
 
 def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None):
-    """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.training.features)."""
+    """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.control.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
     if config.inputs != "raw":
         spec = get_task(task)
@@ -344,7 +344,7 @@ def train(
                 out / "eval.csv",
                 config.hold_band,
                 config.hold_latency,
-                (es.settle_by(task, plant), config.es_after) if config.es_directions else None,
+                (settle_by(task, plant), config.es_after) if config.es_directions else None,
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks, identity)
     if checkpoint is not None:
@@ -379,7 +379,7 @@ def train(
             how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
             log.say(f"evolution strategies on the actor {how}")
             resumed = checkpoint if in_es else None
-            es.polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
+            polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()

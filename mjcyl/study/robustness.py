@@ -24,23 +24,18 @@ per case in DIR/cells/: a rerun skips what is there, and cases that several cont
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
-import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from analytic import Plant
+from mjcyl.lab import LAB, NOMINAL, SUCCESS_BY, LabSet
 from mjcyl.metrics import SETTLE_BAND
+from mjcyl.study.cases import ORACLE_GRID, Case
 from mjcyl.tasks import TASKS
 
-NOMINAL = Plant()  # what every controller is designed for
-SUCCESS_BY = 3.0  # s: a success has settled within SETTLE_BAND by then, and stays to the end
-ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: see the module doc for what it costs
 SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the lab's ratio, 0.05 rad/s at 2 mrad
 CONTROLLERS = ("su", "dp", "dqn", "sac", "td3", "ppo")
 
@@ -65,77 +60,6 @@ UNITS = {
     "latency": "steps",
     "actuator_lag": "s",
 }
-
-
-@dataclass(frozen=True)
-class LabSet:
-    """The lab set: `n` cylinders drawn once (uniformly, from `seed`), each with the lab's sensor
-    (noise σθ, σω; `latency` control steps) and actuator lag."""
-
-    n: int = 100
-    seed: int = 16
-    ranges: tuple[tuple[str, float, float], ...] = (
-        ("mass", 0.015, 0.025),
-        ("a", 0.028, 0.036),
-        ("tau_max", 0.8e-3, 1.2e-3),
-        ("viscous", 0.0, 3e-5),
-        ("rolling_resistance", 0.0, 2e-4),
-    )
-    sensor_noise: tuple[float, float] = (2e-3, 0.05)
-    latency: int = 1
-    actuator_lag: float = 0.005
-
-    def cylinders(self) -> list[dict[str, float]]:
-        """The n cylinders' plant values (the same every time: the draw is seeded)."""
-        rng = np.random.default_rng(self.seed)
-        drawn = {name: rng.uniform(low, high, self.n) for name, low, high in self.ranges}
-        return [{name: float(values[i]) for name, values in drawn.items()} for i in range(self.n)]
-
-
-LAB = LabSet()
-
-
-@dataclass(frozen=True)
-class Case:
-    """One episode: `controller` ("su" | "dp" | "dqn", or "oracle") on `task` and `backend`, the true
-    plant NOMINAL with `plant` (name, value) pairs replaced, the sensor's noise and latency. A DQN
-    plays `policy` (a file; None: the shipped one) and its sha256; `predict` carries a late reading
-    to now through the nominal model (a Smith predictor)."""
-
-    controller: str
-    task: str
-    backend: str
-    plant: tuple[tuple[str, float], ...] = ()
-    sigma_theta: float = 0.0
-    sigma_omega: float = 0.0
-    latency: int = 0
-    policy: str | None = None
-    policy_sha256: str | None = None
-    predict: bool = False
-    seed: int = 0
-
-    @property
-    def key(self) -> str:
-        """File-name safe and unique per case: the controller, task and backend, then a digest."""
-        what = dataclasses.asdict(self) | ({"grid": ORACLE_GRID} if self.controller == "oracle" else {})
-        digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
-        return f"{self.controller}-{self.task}-{self.backend}-{digest}"
-
-    @property
-    def cost(self) -> float:
-        """For ordering the work: the oracles (a DP solve each) first."""
-        return 1.0 if self.controller == "oracle" else 0.0
-
-    def true_plant(self) -> Plant:
-        return NOMINAL.replace(**dict(self.plant))
-
-    def oracle(self) -> Case:
-        """The oracle's case for this one's cylinder: no noise, no latency, no actuator lag."""
-        plant = tuple((name, value) for name, value in self.plant if name != "actuator_lag")
-        return Case("oracle", self.task, self.backend, plant)
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 def run_case(case: Case) -> dict:
