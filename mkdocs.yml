@@ -1,0 +1,40 @@
+# The documentation site: `mkdocs build --strict` (CI runs it; a broken link or reference fails it),
+# `mkdocs serve` to read it locally. Pages are docs/*.md; the API reference is drawn from the docstrings.
+site_name: mjcyl
+site_description: An elliptical cylinder rolling under a ±1e-3 N m torque, as a Gymnasium testbed with two backends
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            show_source: false
+            docstring_style: google
+            show_root_heading: true
+            heading_level: 2
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+not_in_nav: |
+  reproduce-quick/report.md
+  reproduce-tables/report.md
+nav:
+  - Home: index.md
+  - Architecture: architecture.md
+  - Controllers: controllers.md
+  - Baselines table: baselines.md
+  - Realism table: realism-table.md
+  - Training: training.md
+  - Robustness: robustness.md
+  - Validation: validation.md
+  - API reference: api.md
