@@ -35,6 +35,7 @@ nav:
   - Baselines table: baselines.md
   - Realism table: realism-table.md
   - Training: training.md
+  - Training recipes: recipes.md
   - Robustness: robustness.md
   - Validation: validation.md
   - API reference: api.md

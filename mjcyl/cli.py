@@ -122,12 +122,13 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     import json
 
-    from mjcyl.training import get_config, train
+    from mjcyl.training import train
+    from mjcyl.training.recipes import config_for
     from mjcyl.training.train import default_run_dir
 
-    config = get_config(args.config or args.algo or "fast")
-    if args.algo and config.algo != args.algo:
-        raise ValueError(f"--config {args.config} trains {config.algo.upper()}, not --algo {args.algo}")
+    config, note = config_for(args.task, args.algo, args.config)
+    if note:
+        print(note, file=sys.stderr)
     config = config.override(args.set)
     out = args.out or default_run_dir(args.task, args.backend, config, args.seed)
     if not args.resume:  # --resume reads a run that is there, and says so if it is not
@@ -642,8 +643,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "--algo",
         choices=["dqn", "sac", "td3", "ppo"],
-        help="the learner: dqn (the three actions; default) or sac, td3, ppo (a continuous torque); each has its "
-        "fast config, used unless --config names another of the same algorithm",
+        help="the learner: dqn (the three actions; default) or sac, td3, ppo (a continuous torque); the config is "
+        "the task's recipe for it (docs/recipes.md: td3 on h2v trains td3-es) unless --config names another",
     )
     tr.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     tr.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help=STUDY_BACKEND)
@@ -653,7 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(CONFIG_BUDGETS),
         help="fast (the default DQN): ours; paper: the paper's DQN; robust: fast under the lab set's randomized "
         "cylinders, sensor noise, latency and actuator lag (mjcyl robustness), with the last action as an input; "
-        "sac, td3, ppo: each algorithm's fast config (the default for its --algo); td3-latency: td3 with the "
+        "sac, td3, ppo: each algorithm's fast config; td3-latency: td3 with the "
         "graded reward, an action penalty and episodes 0 or 1 step late (v2v's unstable hold, one step late); "
         "td3-swing: td3-latency whose actor is kept out of tanh's saturation and pulled to the critic's best of "
         "five torques (out of h2v's and h2h's push-and-rock optimum); td3-es: td3-swing, then evolution "
