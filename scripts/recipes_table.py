@@ -1,6 +1,6 @@
 """Write docs/recipes.md from mjcyl.training.recipes (the table `mjcyl train` picks its config from).
 
-    python scripts/recipes_table.py [--out docs/recipes.md]
+python scripts/recipes_table.py [--out docs/recipes.md]
 """
 
 from __future__ import annotations

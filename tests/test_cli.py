@@ -80,9 +80,11 @@ def test_help_gives_every_default():
 
 
 def test_the_cli_grids_are_the_studys():
-    from mjcyl import cli, study
+    from mjcyl import study
+    from mjcyl.commands.options import EXECUTORS
+    from mjcyl.commands.reproduce import GRIDS
 
-    assert cli.GRIDS == study.GRIDS and cli.EXECUTORS == study.EXECUTORS
+    assert GRIDS == study.GRIDS and EXECUTORS == study.EXECUTORS
 
 
 def test_the_cli_configs_are_the_trainings():
@@ -97,9 +99,9 @@ def test_the_cli_configs_are_the_trainings():
 
 def test_the_cli_plant_options_are_the_plants():
     from analytic import Plant
-    from mjcyl import cli
+    from mjcyl.commands.options import PLANT_OPTIONS
 
-    assert set(cli.PLANT_OPTIONS) == set(Plant.names()) - {"g"}
+    assert set(PLANT_OPTIONS) == set(Plant.names()) - {"g"}
 
 
 def test_evaluate_takes_the_realism_options():

@@ -198,7 +198,7 @@ def _helps(command: str) -> dict[str, str]:
 
 
 def test_the_help_says_what_each_command_takes_and_its_defaults():
-    from mjcyl.cli import CONFIG_BUDGETS
+    from mjcyl.commands.train import CONFIG_BUDGETS
     from mjcyl.training.config import CONFIGS
 
     robustness = _helps("robustness")

@@ -1,0 +1,95 @@
+"""`mjcyl robustness`: a controller designed for the nominal cylinder against other cylinders, sensors and lags."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mjcyl.commands.options import (
+    CONTROLLER_CHOICES,
+    CREATES,
+    STUDY_BACKEND,
+    add_executor_options,
+    controller_help,
+    folder,
+)
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    from mjcyl.files import write_atomic
+    from mjcyl.study.robustness import SWEEPS, robustness, table
+
+    out = folder(args, args.out)
+    summary = robustness(
+        args.controller,
+        args.task,
+        args.backend,
+        out,
+        policy=args.policy,
+        predict=args.predict,
+        lab_size=args.lab_size,
+        sweeps={axis: SWEEPS[axis] for axis in args.axes},
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    name = f"{args.controller}-{args.task}-{args.backend}{'-' + Path(str(args.policy)).stem if args.policy else ''}"
+    path = write_atomic(out / f"{name}.json", lambda f: f.write(json.dumps(summary, indent=1).encode()))
+    print(json.dumps(summary) if args.json else table(summary))
+    print(f"wrote {path.resolve()}", file=sys.stderr)
+    return 0
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    from mjcyl.study.robustness import SWEEPS
+    from mjcyl.tasks import TASKS
+
+    rb = sub.add_parser(
+        "robustness",
+        help="a controller designed for the nominal cylinder against other cylinders, sensors and lags",
+        description="Play a controller designed for the nominal cylinder (every model-based part of it nominal) "
+        "against one-axis sweeps (mass, a, tau_max, viscous, rolling resistance, sensor noise, latency, actuator "
+        "lag) and the lab set (100 drawn cylinders with the lab's sensor and lag): success, ISE, settling and the "
+        "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
+        "a rerun skips them.",
+    )
+    rb.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=controller_help(levels=False))
+    rb.add_argument(
+        "--policy",
+        metavar="ZIP",
+        help="--controller dqn|sac|td3|ppo: a policy .zip of that algorithm (default: the one shipped for the "
+        "task); dqn also 'robust', the shipped robust DQN",
+    )
+    rb.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
+    rb.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help=STUDY_BACKEND)
+    rb.add_argument(
+        "--predict",
+        action="store_true",
+        help="carry each late reading to now through the nominal model (a Smith predictor) before the controller",
+    )
+    rb.add_argument(
+        "--lab-size",
+        type=int,
+        choices=range(101),
+        default=100,
+        metavar="N",
+        help="play the first N of the lab set's 100 cylinders (default all; 0: the sweeps only)",
+    )
+    rb.add_argument(
+        "--axes",
+        nargs="+",
+        choices=list(SWEEPS),
+        default=list(SWEEPS),
+        metavar="AXIS",
+        help=f"the sweeps to run (default all: {', '.join(SWEEPS)})",
+    )
+    rb.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    rb.add_argument(
+        "--out", default="robustness", metavar="DIR", help=f"results folder (default robustness/; {CREATES})"
+    )
+    add_executor_options(rb, "cases")
+    rb.set_defaults(run=run)
