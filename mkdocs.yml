@@ -30,12 +30,18 @@ not_in_nav: |
   reproduce-tables/report.md
 nav:
   - Home: index.md
-  - Architecture: architecture.md
-  - Controllers: controllers.md
+  - Getting started: getting-started.md
+  - The environment: environment.md
+  - Controllers and evaluation: evaluation.md
+  - Controllers' study: controllers.md
   - Baselines table: baselines.md
   - Realism table: realism-table.md
-  - Training: training.md
+  - Training: training-guide.md
   - Training recipes: recipes.md
+  - Training studies: training.md
   - Robustness: robustness.md
+  - Reproducing the paper: reproduce.md
   - Validation: validation.md
+  - Files from others: safety.md
+  - Architecture: architecture.md
   - API reference: api.md

@@ -187,7 +187,7 @@ def trajectory_frames(
     marked as such. Each frame shows the state at its time (interpolated between control steps)
     and the torque held over that step."""
     for t, label in frame_times(traj, fps, seconds, slow_motion):
-        yield renderer.frame(*_state_at(traj, t), label=label)
+        yield renderer.frame(*state_at(traj, t), label=label)
 
 
 def frame_times(
@@ -203,7 +203,7 @@ def frame_times(
     return times
 
 
-def _state_at(traj: Trajectory, t: float) -> tuple[float, float, float, float, float]:
+def state_at(traj: Trajectory, t: float) -> tuple[float, float, float, float, float]:
     """(θ, x, z, t, τ) at time t: the states interpolated linearly between the control steps on
     either side, the torque the one held over that step."""
     n = min(max(t / CONTROL_DT, 0.0), len(traj.t) - 1)

@@ -1,4 +1,4 @@
-"""The README's Python blocks run as pasted: each alone, in a fresh interpreter."""
+"""The Python blocks of the README and the docs pages run as pasted: each alone, in a fresh interpreter."""
 
 from __future__ import annotations
 
@@ -9,12 +9,15 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"^```python\n(.*?)^```$", README.read_text(), flags=re.S | re.M)
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCKS = [
+    block for page in PAGES for block in re.findall(r"^```python\n(.*?)^```$", page.read_text(), flags=re.S | re.M)
+]
 
 
-def test_the_readme_has_python_blocks():
-    assert len(BLOCKS) >= 4
+def test_the_readme_and_the_docs_have_python_blocks():
+    assert len(BLOCKS) >= 5
 
 
 @pytest.mark.parametrize("number", range(len(BLOCKS)))
@@ -22,4 +25,4 @@ def test_a_readme_block_runs_alone(number, tmp_path):
     out = subprocess.run(
         [sys.executable, "-c", BLOCKS[number]], cwd=tmp_path, capture_output=True, text=True, timeout=300
     )
-    assert out.returncode == 0, f"README block {number + 1}:\n{BLOCKS[number]}\n{out.stderr[-2000:]}"
+    assert out.returncode == 0, f"block {number + 1} of the README and docs:\n{BLOCKS[number]}\n{out.stderr[-2000:]}"

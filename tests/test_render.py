@@ -129,12 +129,12 @@ class FullTorque:
 
 
 def test_frames_between_control_steps_are_interpolated():
-    from mjcyl.render import _state_at, frame_times
+    from mjcyl.render import state_at, frame_times
 
     traj = rollout(EllipticCylinderEnv(task="h2v", backend="analytic", episode_steps=20), FullTorque())
     times = [t for t, _ in frame_times(traj, fps=250, seconds=0.05)]  # 4 ms apart: between the 10 ms steps
     assert np.allclose(np.diff(times), 0.004) and len(times) == 12
-    states = np.array([_state_at(traj, t) for t in times])
+    states = np.array([state_at(traj, t) for t in times])
     for column, values in ((0, traj.theta), (1, traj.x), (2, traj.z)):
         assert np.allclose(states[:, column], np.interp(times, traj.t, values))
     assert np.all(states[:, 4] == 1e-3)  # the torque held over each step
