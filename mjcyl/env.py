@@ -14,7 +14,7 @@ from analytic.cylinder import Bound
 from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
 from mjcyl.rewards import ArrayLike
-from mjcyl.tasks import get_task
+from mjcyl.tasks import Task, get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 OMEGA_LIMIT = 1e3  # rad/s: far beyond anything ±1e-3 N m can reach here; past it we call the state diverged
@@ -125,7 +125,7 @@ class EllipticCylinderEnv(gym.Env):
 
     def __init__(
         self,
-        task: str = "h2v",
+        task: str | Task = "h2v",
         backend: str = "mujoco",
         plant: Plant | None = None,
         reward: str = "normalized",
@@ -160,7 +160,7 @@ class EllipticCylinderEnv(gym.Env):
         if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
             raise ValueError(f"reward {reward!r} divides by theta_ref - theta0: they must differ")
 
-        self.task, self.reward_name, self.action_type = task, reward, action_type
+        self.task, self.reward_name, self.action_type = spec.name, reward, action_type
         self.action_units = action_units
         self.render_mode = render_mode
         self.width, self.height = width, height

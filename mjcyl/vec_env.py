@@ -43,7 +43,7 @@ from mjcyl.env import (
     contact_charge,
     make_plant,
 )
-from mjcyl.tasks import get_task
+from mjcyl.tasks import Task, get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 from mjcyl.wrappers import check_ranges
 
@@ -98,7 +98,7 @@ class AnalyticVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int,
-        task: str = "h2v",
+        task: str | Task = "h2v",
         plant: Plant | None = None,
         reward: str = "normalized",
         action_type: str = "discrete",
@@ -137,7 +137,7 @@ class AnalyticVectorEnv(VectorEnv):
         spec = get_task(task)
         self.base_plant = make_plant(plant, **parameters)
         self.ranges = check_ranges(ranges or {}, self.base_plant)
-        self.num_envs, self.task, self.action_type = num_envs, task, action_type
+        self.num_envs, self.task, self.action_type = num_envs, spec.name, action_type
         self.action_units = action_units
         self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
         self.reward_fn, self.reward_scale = rewards.REWARDS[reward], float(reward_scale)
@@ -411,7 +411,7 @@ def _sb3_adapter() -> type:
         contract (an ended env's last observation in `terminal_observation`, and `TimeLimit.truncated` at
         a time limit, so the value bootstraps from it there), and `seed()` before `reset()`."""
 
-        def __init__(self, n_envs: int, task: str = "h2v", plant: Plant | None = None, **kwargs) -> None:
+        def __init__(self, n_envs: int, task: str | Task = "h2v", plant: Plant | None = None, **kwargs) -> None:
             if not (isinstance(n_envs, int) and n_envs > 0):
                 raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
             self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)

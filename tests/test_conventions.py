@@ -272,12 +272,13 @@ def test_training_on_mujoco_charges_a_broken_contact_as_the_vector_env_does():
     (before the reward scale) is at most n times the floor, as on the analytic vector env: the floor
     is the env's, not a clip after it that would cancel the charge."""
     from analytic import Plant
+    from mjcyl.tasks import TASKS
     from mjcyl.training import get_config
     from mjcyl.training.train import make_vec_env
 
     config = get_config("fast")
     for backend in ("analytic", "mujoco"):
-        venv = make_vec_env(config, "v2v", backend, Plant())
+        venv = make_vec_env(config, TASKS["v2v"], backend, Plant())
         venv.seed(0)
         venv.reset()
         total = np.zeros(venv.num_envs)

@@ -12,6 +12,7 @@ import torch
 from mjcyl.control.trained import make_policy_controller
 from mjcyl.env import EllipticCylinderEnv, make_plant
 from mjcyl.rollout import rollout
+from mjcyl.tasks import TASKS
 from mjcyl.timing import CONTROL_DT
 from mjcyl.training import es as es_module
 from mjcyl.training import get_config, train
@@ -20,6 +21,7 @@ from mjcyl.training.es import HOLD, SETTLE_WEIGHT, ActorEpisodes, SearchGradient
 from mjcyl.training.train import make_model, make_vec_env
 from mjcyl.wrappers import Latency
 
+H2V = TASKS["h2v"]
 TINY = get_config("td3-es").replace(
     n_envs=4, learning_starts=200, eval_freq=400, checkpoint_freq=400, buffer_size=5000, patience=-1, batch_size=64,
     es_directions=4, es_generations=6, es_eval_every=2, es_horizon=60 * 0.01 / 0.68,
@@ -74,7 +76,7 @@ def test_the_objective_by_hand():
 @pytest.fixture(scope="module")
 def model():
     config, plant = get_config("td3-es").replace(buffer_size=1000), make_plant(None)
-    model = make_model(config, make_vec_env(config, "h2v", "analytic", plant), "h2v", plant, 0, None)
+    model = make_model(config, make_vec_env(config, H2V, "analytic", plant), H2V, plant, 0, None)
     with torch.no_grad():
         model.actor.mu[-2].weight.mul_(30.0)  # a random actor that pushes hard enough to move
     return model
@@ -85,7 +87,7 @@ def test_the_batched_episodes_are_the_envs_own(model, lag):
     """play_around plays w ± σ ε_i and w together on the vector env, each layer's product shared;
     each must give the angles the env's rollout gives for the actor with those weights (one step
     late through the Latency wrapper)."""
-    episodes = ActorEpisodes(model, "h2v", make_plant(None), (0, 1), steps=150)
+    episodes = ActorEpisodes(model, H2V, make_plant(None), (0, 1), steps=150)
     w0 = episodes.weights
     es = SearchGradient(w0, directions=2, sigma=0.02, learning_rate=1e-3, seed=0, segments=episodes.segments)
     eps = es.ask()
@@ -156,5 +158,5 @@ def test_es_is_for_td3_on_the_nominal_plant_and_needs_the_papers_settling_time()
     with pytest.raises(ValueError, match="es_generations"):
         get_config("td3-swing").replace(es_directions=4)
     with pytest.raises(ValueError, match="settling time"):
-        es_module.settle_by("h2v", make_plant(None, mass=0.05))
-    assert es_module.settle_by("h2v", make_plant(None)) > 0
+        es_module.settle_by(H2V, make_plant(None, mass=0.05))
+    assert es_module.settle_by(H2V, make_plant(None)) > 0

@@ -129,7 +129,7 @@ class FullTorque:
 
 
 def test_frames_between_control_steps_are_interpolated():
-    from mjcyl.render import state_at, frame_times
+    from mjcyl.render import frame_times, state_at
 
     traj = rollout(EllipticCylinderEnv(task="h2v", backend="analytic", episode_steps=20), FullTorque())
     times = [t for t, _ in frame_times(traj, fps=250, seconds=0.05)]  # 4 ms apart: between the 10 ms steps

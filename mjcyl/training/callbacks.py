@@ -26,6 +26,7 @@ from mjcyl.files import replacing, sign, signed, write_atomic
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.paper import beats_paper_rl, reported
 from mjcyl.rollout import rollout
+from mjcyl.tasks import get_task
 
 if TYPE_CHECKING:
     from tqdm.auto import tqdm
@@ -366,7 +367,7 @@ class Evaluation(BaseCallback):
     def lacks(self, best: dict) -> str:
         """What the evaluation `best` lacks to beat the paper's DQN (beats_paper_rl and the hold's goals)."""
         plant = self.env_kwargs["plant"]
-        paper = reported("RL", self.env_kwargs["task"], plant.mass, plant.a, plant.b)
+        paper = reported("RL", get_task(self.env_kwargs["task"]).name, plant.mass, plant.a, plant.b)
         if paper is None:
             return f"the paper reports nothing for this cylinder (m {1e3 * plant.mass:g} g, a {1e3 * plant.a:g} mm)"
         lacking, settling = [], best["settling_time"]

@@ -44,7 +44,7 @@ from stable_baselines3.common.logger import configure
 from analytic import Plant
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.paper import reported
-from mjcyl.tasks import get_task
+from mjcyl.tasks import Task
 from mjcyl.timing import CONTROL_DT
 from mjcyl.vec_env import AnalyticVectorEnv, play
 
@@ -165,7 +165,7 @@ class ActorEpisodes:
     features, then its layers sharing each product with the mean's matrix."""
 
     def __init__(
-        self, model, task: str, plant: Plant, lags: tuple[int, ...], steps: int, previous_action: bool = False
+        self, model, task: Task, plant: Plant, lags: tuple[int, ...], steps: int, previous_action: bool = False
     ) -> None:
         actor = model.policy.actor
         modules = list(actor.mu)
@@ -178,7 +178,7 @@ class ActorEpisodes:
         self.features = actor.features_extractor
         self.task, self.plant, self.lags, self.steps = task, plant, tuple(lags), steps
         self.previous_action = previous_action
-        self.spec = get_task(task)
+        self.spec = task
         self.settle_by = settle_by(task, plant)
 
     @property
@@ -266,12 +266,14 @@ class ActorEpisodes:
         return objective(angles, self.spec.theta_ref, start, hold_weight).mean(axis=1)
 
 
-def settle_by(task: str, plant: Plant) -> float:
+def settle_by(task: Task, plant: Plant) -> float:
     """s: the paper's RL settling time for this task and cylinder, where ES's hinges start."""
     c = plant.cylinder
-    paper = reported("RL", task, c.mass, c.a, c.b)
+    paper = reported("RL", task.name, c.mass, c.a, c.b)
     if paper is None or paper.settling_time is None:
-        raise ValueError(f"ES's objective starts at the paper's settling time, which it gives for no such {task} plant")
+        raise ValueError(
+            f"ES's objective starts at the paper's settling time, which it gives for no such {task.name} plant"
+        )
     return paper.settling_time
 
 
@@ -283,7 +285,7 @@ def lags(config: TrainConfig) -> tuple[int, ...]:
 def polish(
     model,
     config: TrainConfig,
-    task: str,
+    task: Task,
     plant: Plant,
     seed: int,
     evaluation: Evaluation,

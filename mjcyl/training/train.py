@@ -31,7 +31,7 @@ from mjcyl.control.features import TaskScaling
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default, write_atomic
-from mjcyl.tasks import get_task
+from mjcyl.tasks import Task, get_task
 from mjcyl.training.callbacks import (
     Checkpoint,
     CheckpointError,
@@ -77,14 +77,13 @@ def default_run_dir(task: str, backend: str, config: TrainConfig, seed: int) -> 
     return Path("runs") / f"{task}-{backend}-{config.name}-s{seed}"
 
 
-def starts(config: TrainConfig, task: str, plant: Plant) -> Starts | None:
+def starts(config: TrainConfig, task: Task, plant: Plant) -> Starts | None:
     """The exploring-start region: θ over the task's span widened by explore_margin on each side, and
     energies up to an upright's plus π/2 rad of full torque (what the DP grid covers, too)."""
     if config.explore_fraction <= 0:
         return None
-    spec = get_task(task)
-    lo = min(spec.theta0, spec.theta_ref) - config.explore_margin
-    hi = max(spec.theta0, spec.theta_ref) + config.explore_margin
+    lo = min(task.theta0, task.theta_ref) - config.explore_margin
+    hi = max(task.theta0, task.theta_ref) + config.explore_margin
     # a float: one θ, on one cylinder (potential_energy takes arrays too)
     energy_max = cast(float, plant.cylinder.potential_energy(math.pi / 2)) + plant.tau_max * math.pi / 2
     return Starts(lo, hi, energy_max, p_task=1.0 - config.explore_fraction)
@@ -111,7 +110,7 @@ class TrainingStarts(gym.Wrapper):
         return obs, self.reward_scale * reward, terminated, truncated, info
 
 
-def make_vec_env(config: TrainConfig, task: str, backend: str, plant: Plant) -> VecEnv:
+def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) -> VecEnv:
     """The training envs: N analytic envs in one numpy call, else (MuJoCo, or a single env, where the
     scalar analytic env is about 20x faster than numpy on arrays of one) N envs in a DummyVecEnv."""
     region = starts(config, task, plant)
@@ -171,18 +170,17 @@ def algorithm(config: TrainConfig):
     return algorithm_class(config.algo)
 
 
-def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed: int, tb: Path | None):
+def make_model(config: TrainConfig, venv: VecEnv, task: Task, plant: Plant, seed: int, tb: Path | None):
     """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.control.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
     if config.inputs != "raw":
-        spec = get_task(task)
         cylinder, tau_max = plant.cylinder, plant.tau_max
         policy_kwargs["features_extractor_class"] = TaskScaling
         policy_kwargs["features_extractor_kwargs"] = {
-            "theta_ref": spec.theta_ref,
-            "span": abs(spec.theta_ref - spec.theta0),
+            "theta_ref": task.theta_ref,
+            "span": abs(task.theta_ref - task.theta0),
             "omega_scale": speed_scale(cylinder, tau_max),
-            "brake": tau_max / float(cylinder.inertia(spec.theta_ref)) if config.inputs == "switching" else None,
+            "brake": tau_max / float(cylinder.inertia(task.theta_ref)) if config.inputs == "switching" else None,
         }
         if config.previous_action:
             policy_kwargs["features_extractor_kwargs"]["extra"] = 1
@@ -247,7 +245,7 @@ def make_model(config: TrainConfig, venv: VecEnv, task: str, plant: Plant, seed:
 
 
 def train(
-    task: str,
+    task: str | Task,
     backend: str = "analytic",
     config: TrainConfig | None = None,
     seed: int = 0,
@@ -265,15 +263,15 @@ def train(
     on from the checkpoint in `out`, which is unpickled: it must be one this user's mjcyl wrote
     (signed), unless `trust_checkpoint`."""
     config = config or FAST
-    get_task(task)
+    spec = get_task(task)  # the one lookup: everything below gets the Task
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
     timesteps = config.timesteps if timesteps is None else timesteps
     if timesteps <= 0:
         raise ValueError(f"timesteps must be > 0, got {timesteps}")
     plant = make_plant(plant, **parameters)
-    out = Path(out) if out is not None else default_run_dir(task, backend, config, seed)
-    asked = {"task": task, "backend": backend, "seed": seed, "config": config.to_dict(), "plant": plant.to_dict()}
+    out = Path(out) if out is not None else default_run_dir(spec.name, backend, config, seed)
+    asked = {"task": spec.name, "backend": backend, "seed": seed, "config": config.to_dict(), "plant": plant.to_dict()}
     checkpoint = read_checkpoint(out / "checkpoint", trust=trust_checkpoint) if resume else None
     started = (out / "log.csv").exists()
     if resume and checkpoint is None:
@@ -299,14 +297,14 @@ def train(
     run = {**identity, "timesteps": timesteps, "versions": _versions()}
     if checkpoint is None:
         write_atomic(out / "config.json", lambda f: f.write(json.dumps(run, indent=1).encode()))
-    venv = make_vec_env(config, task, backend, plant)
+    venv = make_vec_env(config, spec, backend, plant)
     if checkpoint is None:
-        model = make_model(config, venv, task, plant, seed, out / "tb")
+        model = make_model(config, venv, spec, plant, seed, out / "tb")
     else:
         model = _load_checkpoint(checkpoint, config, venv)
     model.mjcyl = {
         "algo": config.algo,
-        "task": task,
+        "task": spec.name,
         "backend": backend,
         "plant": plant.to_dict(),
         "config": config.name,
@@ -321,12 +319,12 @@ def train(
     callbacks: dict = {"log": log}
     if not select_reward:
         action_type = "discrete" if config.algo == "dqn" else "continuous"
-        eval_kwargs = {"task": task, "backend": backend, "plant": plant, "action_type": action_type}
+        eval_kwargs = {"task": spec, "backend": backend, "plant": plant, "action_type": action_type}
         rule = StoppingRule(config.patience, config.min_gain)
         if config.eval_cylinders > 0:
             eval_kwargs = {
                 "num_envs": config.eval_cylinders,
-                "task": task,
+                "task": spec,
                 "plant": plant,
                 "action_type": action_type,
                 **sensor_kwargs(config),
@@ -344,7 +342,7 @@ def train(
                 out / "eval.csv",
                 config.hold_band,
                 config.hold_latency,
-                (settle_by(task, plant), config.es_after) if config.es_directions else None,
+                (settle_by(spec, plant), config.es_after) if config.es_directions else None,
             )
     keeper = Checkpoint(out / "checkpoint", config.checkpoint_freq, callbacks, identity)
     if checkpoint is not None:
@@ -379,7 +377,7 @@ def train(
             how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
             log.say(f"evolution strategies on the actor {how}")
             resumed = checkpoint if in_es else None
-            polish(model, config, task, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
+            polish(model, config, spec, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()
@@ -390,7 +388,7 @@ def train(
         out / "log.csv",
         out / "eval.csv",
         out / "curve.png",
-        f"{config.algo.upper()} {config.name} on {task} ({backend}), seed {seed}",
+        f"{config.algo.upper()} {config.name} on {spec.name} ({backend}), seed {seed}",
     )
     summary = {
         **{k: run[k] for k in ("task", "backend", "seed")},
