@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
-from analytic import EllipticCylinder, Plant
+from analytic import Plant
 from mjcyl.files import cache_dir, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -94,7 +94,7 @@ def default_grid(plant: Plant, theta0: float, theta_ref: float, shape: tuple[int
     actuator's torque on shape[2] (default LAG_NODES) nodes over ±τ_max."""
     margin = 0.5 * math.pi + 0.3
     lo, hi = min(theta0, theta_ref) - margin, max(theta0, theta_ref) + margin
-    grid = Grid(lo, hi, shape[0], speed_scale(plant.cylinder, plant.tau_max), shape[1])
+    grid = Grid(lo, hi, shape[0], plant.cylinder.speed_scale(plant.tau_max), shape[1])
     if plant.tau_rate_max:
         raise ValueError("the DP does not model a slew limit (tau_rate_max): solve it for the plant without one")
     if plant.actuator_lag == 0.0:
@@ -103,11 +103,6 @@ def default_grid(plant: Plant, theta0: float, theta_ref: float, shape: tuple[int
         raise ValueError("the DP solves actuator lag with a torque source only (a lagged field is a vector state)")
     n_act = shape[2] if len(shape) > 2 else LAG_NODES
     return dataclasses.replace(grid, act_max=plant.tau_max, n_act=n_act)
-
-
-def speed_scale(cylinder: EllipticCylinder, tau_max: float) -> float:
-    """EllipticCylinder.speed_scale: the grid's |ω| and the networks' speed unit."""
-    return cylinder.speed_scale(tau_max)
 
 
 @dataclass

@@ -12,6 +12,17 @@ INPUTS = ("raw", "scaled", "switching")
 SIGMA_FINE = 0.05
 
 
+def scaling_kwargs(theta0: float, theta_ref: float, cylinder, tau_max: float, inputs: str, extra: int = 0) -> dict:
+    """TaskScaling's arguments for a task (θ0 → θ_ref) and plant, for `inputs` "scaled" or "switching"."""
+    kwargs = {
+        "theta_ref": float(theta_ref),
+        "span": abs(theta_ref - theta0),
+        "omega_scale": cylinder.speed_scale(tau_max),
+        "brake": tau_max / float(cylinder.inertia(theta_ref)) if inputs == "switching" else None,
+    }
+    return kwargs | ({"extra": extra} if extra else {})
+
+
 class TaskScaling(BaseFeaturesExtractor):
     """((θ − θ_ref) / span, ω / omega_scale): the error e in units of the task's distance |θ_ref − θ0|
     and the speed in units of the fastest an episode gets. θ_ref is dropped (one per policy).

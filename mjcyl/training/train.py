@@ -26,8 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper,
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from analytic import Plant
-from mjcyl.control.dp import speed_scale
-from mjcyl.control.features import TaskScaling
+from mjcyl.control.features import TaskScaling, scaling_kwargs
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default, write_atomic
@@ -93,7 +92,7 @@ class TrainingStarts(gym.Wrapper):
     """For a single env (the MuJoCo backend): starts episodes and scales the reward as AnalyticVecEnv
     does (the env has the floor), so both backends train on the same problem."""
 
-    def __init__(self, env: EllipticCylinderEnv, starts: Starts | None, reward_scale: float):
+    def __init__(self, env: gym.Env, starts: Starts | None, reward_scale: float):
         super().__init__(env)
         self.starts, self.reward_scale = starts, reward_scale
 
@@ -174,16 +173,10 @@ def make_model(config: TrainConfig, venv: VecEnv, task: Task, plant: Plant, seed
     """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.control.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
     if config.inputs != "raw":
-        cylinder, tau_max = plant.cylinder, plant.tau_max
         policy_kwargs["features_extractor_class"] = TaskScaling
-        policy_kwargs["features_extractor_kwargs"] = {
-            "theta_ref": task.theta_ref,
-            "span": abs(task.theta_ref - task.theta0),
-            "omega_scale": speed_scale(cylinder, tau_max),
-            "brake": tau_max / float(cylinder.inertia(task.theta_ref)) if config.inputs == "switching" else None,
-        }
-        if config.previous_action:
-            policy_kwargs["features_extractor_kwargs"]["extra"] = 1
+        policy_kwargs["features_extractor_kwargs"] = scaling_kwargs(
+            task.theta0, task.theta_ref, plant.cylinder, plant.tau_max, config.inputs, int(config.previous_action)
+        )
     common = {
         "learning_rate": config.learning_rate,
         "gamma": config.gamma,
