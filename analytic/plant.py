@@ -292,17 +292,9 @@ class Plant:
     @functools.cached_property
     def safe_speed(self) -> float:
         """|θ̇| [rad/s] below which the rolling model holds at every angle and any actuator torque
-        within ±τ_max: checked on a grid of θ (every 0.5°) and speeds, with a 10 % margin. Below it a
-        step needs no contact check within; above it the backend checks every substep."""
-        theta = np.linspace(0.0, math.pi, 361)[:, None]
-        for omega in np.arange(0.25, 200.0, 0.25):
-            for w in (omega, -omega):
-                for tau in (-self.tau_max, self.tau_max):
-                    normal, friction = self._forces(theta, np.full_like(theta, w), np.full_like(theta, tau))
-                    weak = normal <= 0.1 * self.mass * self.g
-                    if np.any(weak) or np.any(np.abs(friction) > 0.9 * self.friction * normal):
-                        return max(0.0, 0.9 * (omega - 0.25))
-        return math.inf
+        within ±τ_max, with margins (N above 0.1 m g, |F| below 0.9 μ N): below it a step needs no
+        contact check within; above it the backend checks every substep (safe_speeds)."""
+        return float(safe_speeds(self)[0])
 
     def contact(self, normal: float, friction: float) -> str:
         """ "airborne" if N ≤ 0, "slipping" if |F| > μ N, else "rolling": where the model holds."""
@@ -465,3 +457,40 @@ class Plant:
             moving = (direction != 0.0) | (omega != 0.0)
             return omega, moving * (drive - mu_s * (self.g + h2 * w2)) / (inertia + mu_s * h1), h * omega
         return omega, drive / inertia, h * omega
+
+
+SAFE_ANGLES = np.linspace(0.0, math.pi, 361)  # the safe speed's grid of θ (every 0.5°) ...
+SAFE_SPEEDS = (0.25, 199.75)  # ... and the first and last speed it would scan, 0.25 rad/s apart
+
+
+def safe_speeds(plant: Plant) -> np.ndarray:
+    """The safe speed of each plant of a batch (one plant: an array of one): 0.9 × (the first speed
+    on SAFE_SPEEDS' 0.25 rad/s scan at which a margin fails, less a step), at most 0.225 rad/s
+    below what the scan gives, in milliseconds instead of its 0.2-0.5 s (which the vector env would
+    pay at each drawn cylinder). At fixed θ, torque and sign of θ̇, N and F are quadratics in θ̇
+    (the Linden equation's θ̈ is), so the first speed of a margin failing is a root.
+    tests/reference.py has the scan."""
+    u = np.array([1.0, 2.0, 3.0])[:, None, None, None]  # three speeds fix each quadratic
+    theta = SAFE_ANGLES[None, :, None, None]
+    tau = np.array([-1.0, 1.0])[:, None] * np.reshape(plant.tau_max, -1)  # (torque sign, plant)
+    # θ̇ > 0 only: (θ, −θ̇, −τ) mirrors (π − θ, θ̇, τ) with N alike and F reversed, and the grid is symmetric
+    normal, friction = (np.asarray(f) for f in plant._forces(theta, u, tau))  # (3 speeds, θ, torque sign, plant)
+    margin = 0.9 * plant.friction * normal
+    first = np.full(normal.shape[1:], np.inf)
+    for q in (normal - 0.1 * plant.mass * plant.g, margin - friction, margin + friction):  # each must stay > 0
+        c = 0.5 * (q[0] - 2.0 * q[1] + q[2])
+        b = q[1] - q[0] - 3.0 * c
+        first = np.minimum(first, _first_negative(q[0] - b - c, b, c, SAFE_SPEEDS[0]))
+    worst = first.reshape(-1, tau.shape[-1]).min(axis=0)  # the last axis: the plants
+    return np.where(worst > SAFE_SPEEDS[1], np.inf, np.maximum(0.0, 0.9 * (worst - SAFE_SPEEDS[0])))
+
+
+def _first_negative(a: np.ndarray, b: np.ndarray, c: np.ndarray, lo: float) -> np.ndarray:
+    """The least u ≥ lo where a + b u + c u² < 0 (inf if none): lo, or the first root past it (the
+    sign changes there), with the roots in the form that does not cancel."""
+    disc = b * b - 4.0 * a * c
+    q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roots = np.stack([q / c, a / q])
+    roots = np.where((disc > 0.0) & np.isfinite(roots) & (roots > lo), roots, np.inf).min(axis=0)
+    return np.where(a + lo * (b + lo * c) < 0.0, lo, roots)

@@ -30,42 +30,6 @@ SLIP_SATURATION = 0.999  # ... as where |F| ≥ this × μ N
 AIRBORNE_GAP = 1e-5  # m: the center this far above h(θ): airborne
 
 
-SAFE_ANGLES = np.linspace(0.0, math.pi, 361)  # Plant.safe_speed's grid of θ (every 0.5°) ...
-SAFE_SPEEDS = (0.25, 199.75)  # ... and the first and last of its speeds, 0.25 rad/s apart
-
-
-def safe_speeds(plant: Plant) -> np.ndarray:
-    """Plant.safe_speed of each plant of a batch (one plant: an array of one), at most 0.225 rad/s
-    below it, in milliseconds instead of its 0.2-0.5 s scan of speeds (which the vector env would
-    pay at each drawn cylinder, and an env at each new plant). At fixed θ, torque and sign of θ̇,
-    N and F are quadratics in θ̇ (the Linden equation's θ̈ is), so the first speed of the scan's
-    margins failing is a root."""
-    u = np.array([1.0, 2.0, 3.0])[:, None, None, None]  # three speeds fix each quadratic
-    theta = SAFE_ANGLES[None, :, None, None]
-    tau = np.array([-1.0, 1.0])[:, None] * np.reshape(plant.tau_max, -1)  # (torque sign, plant)
-    # θ̇ > 0 only: (θ, −θ̇, −τ) mirrors (π − θ, θ̇, τ) with N alike and F reversed, and the grid is symmetric
-    normal, friction = (np.asarray(f) for f in plant._forces(theta, u, tau))  # (3 speeds, θ, torque sign, plant)
-    margin = 0.9 * plant.friction * normal
-    first = np.full(normal.shape[1:], np.inf)
-    for q in (normal - 0.1 * plant.mass * plant.g, margin - friction, margin + friction):  # each must stay > 0
-        c = 0.5 * (q[0] - 2.0 * q[1] + q[2])
-        b = q[1] - q[0] - 3.0 * c
-        first = np.minimum(first, _first_negative(q[0] - b - c, b, c, SAFE_SPEEDS[0]))
-    worst = first.reshape(-1, tau.shape[-1]).min(axis=0)  # the last axis: the plants
-    return np.where(worst > SAFE_SPEEDS[1], np.inf, np.maximum(0.0, 0.9 * (worst - SAFE_SPEEDS[0])))
-
-
-def _first_negative(a: np.ndarray, b: np.ndarray, c: np.ndarray, lo: float) -> np.ndarray:
-    """The least u ≥ lo where a + b u + c u² < 0 (inf if none): lo, or the first root past it (the
-    sign changes there), with the roots in the form that does not cancel."""
-    disc = b * b - 4.0 * a * c
-    q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.stack([q / c, a / q])
-    roots = np.where((disc > 0.0) & np.isfinite(roots) & (roots > lo), roots, np.inf).min(axis=0)
-    return np.where(a + lo * (b + lo * c) < 0.0, lo, roots)
-
-
 CONTACTS = np.array(["rolling", "slipping", "airborne"], dtype=object)  # object dtype: Gymnasium batches strings so
 
 
@@ -88,7 +52,7 @@ class AnalyticBackend:
     def set_plant(self, plant: Plant) -> None:
         """Another plant from the next reset on."""
         self.plant, self.tau_max = plant, plant.tau_max
-        self.safe_speed = float(safe_speeds(plant)[0])  # below it a step needs no contact check within
+        self.safe_speed = plant.safe_speed  # below it a step needs no contact check within
 
     def reset(self, theta: float, omega: float) -> None:
         self.theta, self.omega, self.x, self.time = float(theta), float(omega), 0.0, 0.0

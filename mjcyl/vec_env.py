@@ -31,8 +31,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from analytic import EllipticCylinder, Plant
+from analytic.plant import safe_speeds
 from mjcyl import rewards
-from mjcyl.backends import contact_labels, safe_speeds
+from mjcyl.backends import contact_labels
 from mjcyl.env import (
     ACTION_TYPES,
     ACTION_UNITS,
@@ -158,7 +159,7 @@ class AnalyticVectorEnv(VectorEnv):
 
         self.plants = [self.base_plant] * num_envs  # each env's plant this episode
         self.plant = self.base_plant  # them as one (a Plant.stack batch where they differ)
-        self.safe = np.full(num_envs, safe_speeds(self.base_plant)[0])  # each env's, as the analytic backend's
+        self.safe = np.full(num_envs, self.base_plant.safe_speed)  # each env's, as the analytic backend's
         self.theta = np.full(num_envs, self.theta0)
         self.omega = np.zeros(num_envs)
         self.x, self.time = np.zeros(num_envs), np.zeros(num_envs)

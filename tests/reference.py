@@ -4,6 +4,8 @@ with the torque held piecewise constant per control period."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.integrate import quad, solve_ivp
 
@@ -204,3 +206,19 @@ def free_rocking_with_rolling_resistance(theta0, mu_r, m=0.020, a=0.034, b=0.026
         theta, t = sol.y_events[0][0][0], t + sol.t_events[0][0]
         turns.append(theta)
     return np.array(turns), t
+
+
+def scan_safe_speed(plant) -> float:
+    """The safe speed by brute force (an independent check of analytic.plant.safe_speeds): speeds
+    0.25 rad/s apart, both signs and both torque limits, on θ every 0.5°, until N ≤ 0.1 m g or
+    |F| > 0.9 μ N somewhere; 0.9 × the last speed that held (inf if none fails below 200 rad/s)."""
+    theta = np.linspace(0.0, math.pi, 361)
+    for omega in np.arange(0.25, 200.0, 0.25):
+        for w in (omega, -omega):
+            for tau in (-plant.tau_max, plant.tau_max):
+                normal, friction = plant._forces(theta, np.full_like(theta, w), np.full_like(theta, tau))
+                if np.any(normal <= 0.1 * plant.mass * plant.g) or np.any(
+                    np.abs(friction) > 0.9 * plant.friction * normal
+                ):
+                    return max(0.0, 0.9 * (omega - 0.25))
+    return math.inf

@@ -122,8 +122,10 @@ def test_the_vector_env_builds_without_torch_or_sb3_and_the_sb3_adapter_still_lo
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def test_safe_speeds_is_the_plants_safe_speed_at_most_a_grid_step_below():
-    from mjcyl.backends import safe_speeds
+def test_the_safe_speed_is_the_brute_force_scans_at_most_a_grid_step_below():
+    from reference import scan_safe_speed
+
+    from analytic.plant import safe_speeds
 
     rng = np.random.default_rng(0)
     plants = [Plant(), Plant(friction=0.2), Plant(mass=10.0, a=1.0, b=0.1, tau_max=10.0), Plant(a=0.026, b=0.026)]
@@ -132,13 +134,14 @@ def test_safe_speeds_is_the_plants_safe_speed_at_most_a_grid_step_below():
               rolling_resistance=rng.uniform(0, 2e-4), viscous=rng.uniform(0, 3e-5), actuator_lag=0.005)
         for _ in range(4)
     ]  # fmt: skip
-    fast = safe_speeds(Plant.stack(plants))
-    for plant, speed in zip(plants, fast, strict=True):
-        assert speed == safe_speeds(plant)[0]
-        if math.isinf(plant.safe_speed) or plant.safe_speed == 0:
-            assert speed == plant.safe_speed
+    batch = safe_speeds(Plant.stack(plants))
+    for plant, speed in zip(plants, batch, strict=True):
+        scanned = scan_safe_speed(plant)
+        assert speed == plant.safe_speed
+        if math.isinf(scanned) or scanned == 0:
+            assert speed == scanned
         else:
-            assert plant.safe_speed - 0.9 * 0.25 <= speed <= plant.safe_speed  # conservative: it only adds checks
+            assert scanned - 0.9 * 0.25 <= speed <= scanned  # conservative: it only adds checks
 
 
 # -- one rule for a broken contact ---------------------------------------------------------------
