@@ -1,26 +1,18 @@
 """The CLI: the demo, clear errors, output locations checked first, and help that gives the defaults."""
 
 import argparse
-import shutil
-import subprocess
-import sys
 
 import pytest
+from conftest import cli
 
 
+@pytest.mark.slow
 def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_path):
     """On v2h, where a smooth policy is shipped beside the DQN: its row next to the DQN's; on the
     analytic backend, for time. (CI runs the README's `mjcyl demo`, h2v on MuJoCo, on its own.)"""
     from mjcyl.control.trained import shipped_continuous
 
-    exe = shutil.which("mjcyl")
-    cmd = [exe] if exe else [sys.executable, "-m", "mjcyl.cli"]
-    out = subprocess.run(
-        [*cmd, "demo", "--task", "v2h", "--backend", "analytic", "--out-dir", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    out = cli("demo", "--task", "v2h", "--backend", "analytic", "--out-dir", str(tmp_path))
     assert out.returncode == 0, out.stderr
     smooth = f"{shipped_continuous('v2h').upper()} (shipped policy)"
     for row in ("DQN (shipped policy)", smooth, "DP optimum (analytic)", "paper's RL (DQN)", "paper's SU (swing-up"):
@@ -31,12 +23,8 @@ def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_
 
 
 def test_bad_cli_input_is_a_clear_error():
-    out = subprocess.run([sys.executable, "-m", "mjcyl.cli", "demo", "--task", "x"], capture_output=True, text=True)
+    out = cli("demo", "--task", "x")
     assert out.returncode == 2 and "invalid choice" in out.stderr and "Traceback" not in out.stderr
-
-
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "mjcyl.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 @pytest.mark.parametrize(
@@ -50,10 +38,11 @@ def _cli(*args, cwd=None):
     ],
     ids=lambda args: args[0],
 )
-def test_every_writing_command_checks_its_output_before_the_work(tmp_path, args):
+def test_every_writing_command_checks_its_output_before_the_work(tmp_path, monkeypatch, args):
     blocked = tmp_path / "a-file"
     blocked.write_text("not a folder")
-    out = _cli(*(arg.format(blocked=blocked) for arg in args), cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    out = cli(*(arg.format(blocked=blocked) for arg in args))
     assert out.returncode == 2 and out.stdout == "", out
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "is a file, not a folder" in lines[0], out.stderr
@@ -62,7 +51,7 @@ def test_every_writing_command_checks_its_output_before_the_work(tmp_path, args)
 
 def test_render_wants_an_mp4_name_and_not_a_folder(tmp_path):
     for target, message in ((tmp_path / "x.avi", "must end in .mp4"), (tmp_path, "must end in .mp4")):
-        out = _cli("render", "--controller", "su", "--out", str(target))
+        out = cli("render", "--controller", "su", "--out", str(target))
         assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr
 
 
@@ -107,7 +96,7 @@ def test_the_cli_plant_options_are_the_plants():
 def test_evaluate_takes_the_realism_options():
     import json
 
-    out = _cli(
+    out = cli(
         "evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json",
         "--viscous", "3e-5", "--rolling-resistance", "1e-4", "--actuator-lag", "0.005", "--friction", "0.8",
     )  # fmt: skip
@@ -136,7 +125,7 @@ def test_evaluate_takes_the_realism_options():
     ],
 )
 def test_bad_realism_options_are_one_line_errors(args, message):
-    out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", *args)
+    out = cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", *args)
     assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
 
 
@@ -145,17 +134,17 @@ def test_dp_levels_must_be_odd_and_the_slew_limit_is_no_dp_model():
         (["--levels", "4"], "levels must be an odd integer >= 3"),
         (["--tau-rate-max", "0.1"], "the DP does not model a slew limit"),
     ):
-        out = _cli("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "analytic", *args)
+        out = cli("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "analytic", *args)
         assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
 
 
 def test_evaluate_takes_the_sensor_options():
     import json
 
-    out = _cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json",
+    out = cli("evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json",
                "--sensor-noise", "0.002,0.05", "--latency", "1", "--seed", "4")  # fmt: skip
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     assert (result["sensor_noise"], result["latency"], result["seed"]) == ([0.002, 0.05], 1, 4)
-    bad = _cli("evaluate", "--controller", "su", "--task", "v2h", "--sensor-noise", "0.002")
+    bad = cli("evaluate", "--controller", "su", "--task", "v2h", "--sensor-noise", "0.002")
     assert bad.returncode == 2 and "SIGMA_THETA,SIGMA_OMEGA" in bad.stderr and "Traceback" not in bad.stderr

@@ -134,6 +134,7 @@ def test_the_training_bar_shows_the_budget_as_a_ceiling_and_the_rule_s_patience(
     assert not never.may_stop_early and never.rule_note() == ""  # the budget is the run's length: ETA kept
 
 
+@pytest.mark.slow
 def test_a_training_that_misses_its_criterion_says_so_last_and_its_bar_has_no_eta(tmp_path, capsys):
     from mjcyl.training import train
     from mjcyl.training.config import TD3

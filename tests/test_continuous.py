@@ -39,6 +39,7 @@ def rows(path):
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+@pytest.mark.slow
 def test_each_algorithm_trains_keeps_its_best_and_is_read_back_as_itself(tmp_path, algo):
     summary = train("v2h", config=tiny(algo), timesteps=2000, out=tmp_path, progress=False)
     assert summary["algo"] == algo and summary["timesteps"] >= 2000
@@ -102,6 +103,7 @@ def test_the_torque_is_in_units_of_each_envs_tau_max_and_the_penalty_charges_cha
     np.testing.assert_array_equal(venv.env.plant.tau_max, tau_max)  # no episode ended: the same cylinders
 
 
+@pytest.mark.slow
 def test_resume_goes_on_from_the_checkpoint(tmp_path):
     """SAC (with its replay buffer) and PPO (without one) resume a run that ended."""
     for algo in ("sac", "ppo"):
@@ -114,6 +116,7 @@ def test_resume_goes_on_from_the_checkpoint(tmp_path):
         assert [int(r["timesteps"]) for r in rows(out / "eval.csv")][-1] == summary["timesteps"] // 1000 * 1000
 
 
+@pytest.mark.slow
 def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path, capsys):
     base = ["train", "--task", "v2h", "--timesteps", "600"]
     sets = ["n_envs=4", "learning_starts=200", "eval_freq=600", "checkpoint_freq=600"]
@@ -137,6 +140,7 @@ def test_robustness_plays_the_shipped_smooth_policy_designed_for_the_nominal_cyl
     assert heavy["ise"] != nominal["ise"] and heavy["torque_variation"] > 0
 
 
+@pytest.mark.slow
 def test_td3_latency_trains_on_episodes_zero_or_one_step_late(tmp_path):
     summary = train("v2v", config=tiny("td3-latency"), timesteps=1000, out=tmp_path, progress=False)
     used = json.loads((tmp_path / "config.json").read_text())["config"]

@@ -112,6 +112,7 @@ def test_the_vector_env_ends_where_each_cylinders_env_does_over_the_top():
     assert labels  # some hopped or slipped: a test of the check, not of rolling alone
 
 
+@pytest.mark.slow
 def test_the_vector_env_builds_without_torch_or_sb3_and_the_sb3_adapter_still_loads_them():
     code = (
         "import sys; from mjcyl.vec_env import AnalyticVectorEnv; AnalyticVectorEnv(2).reset(seed=0); "
@@ -226,6 +227,7 @@ def test_a_cut_episodes_metrics_are_charged_below_standing_still():
     assert cut["error_band"] >= e0 and cut["settling_time"] is None
 
 
+@pytest.mark.slow
 def test_the_sensor_evaluation_reads_each_episodes_own_end():
     """The evaluation during training plays every cylinder once: a policy that slips off every one
     of them (pushing v2v) is charged as the metrics charge it, and beats nothing."""

@@ -34,6 +34,7 @@ def test_transition_rows_are_bilinear_weights_of_the_exact_map():
         np.testing.assert_allclose((p @ omega)[inside], w1[inside], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_dp_refinement_changes_the_closed_loop_ise_little(h2v):
     env, solutions = h2v
     ises = [rollout(env, dp.DPController(s)).metrics()["ise"] for s in solutions.values()]
@@ -44,6 +45,7 @@ def test_dp_refinement_changes_the_closed_loop_ise_little(h2v):
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", ["v2v", "h2v", "h2h", "v2h"])
+@pytest.mark.slow
 def test_dp_beats_su_on_the_same_three_actions(task, backend):
     env = EllipticCylinderEnv(task=task, backend=backend)
     grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)
@@ -69,6 +71,7 @@ def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
     assert len(list((tmp_path / "dp").glob("*.npz"))) == 2
 
 
+@pytest.mark.slow
 def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
     """With lag the actuator's torque is a third grid axis; the controller follows it from its own
     commands exactly as the plant does, and the lag-aware optimum beats the optimum of the ideal plant."""
@@ -89,6 +92,7 @@ def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
 
 
 @pytest.mark.parametrize("values", [{"viscous": 3e-5}, {"actuation": "field"}, {"rolling_resistance": 3e-4}])
+@pytest.mark.slow
 def test_dp_solves_the_real_plant_and_beats_su_there(values):
     env = EllipticCylinderEnv(task="h2v", backend="analytic", **values)
     grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)

@@ -114,6 +114,7 @@ def swinging_up(monkeypatch):
     monkeypatch.setattr(Evaluation, "evaluate", evaluate)
 
 
+@pytest.mark.slow
 def test_mjcyl_train_hands_over_to_es_and_a_killed_run_resumes_to_the_same_actor(tmp_path, monkeypatch):
     swinging_up(monkeypatch)
     straight = train("h2v", config=TINY, timesteps=400, out=tmp_path / "a", progress=False)

@@ -14,6 +14,7 @@ SIGMA = 2e-3  # rad: the angle sensor's noise
 
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+@pytest.mark.slow
 def test_the_filter_tracks_the_true_speed_from_noisy_angles(backend):
     env = EllipticCylinderEnv(task="h2v", backend=backend, action_type="continuous")
     estimator = KalmanEstimator(env.plant, SIGMA)
@@ -36,6 +37,7 @@ def test_the_filter_tracks_the_true_speed_from_noisy_angles(backend):
 
 
 @pytest.mark.parametrize("controller", ["su", "dqn"])
+@pytest.mark.slow
 def test_controllers_settle_and_hold_on_the_angle_alone(controller):
     result, _ = evaluate(controller, task="h2h", backend="mujoco", angle_only=True, sensor_noise=(SIGMA, 0.0))
     assert result["settling_time"] is not None and result["error_band"] < 0.02, result
@@ -43,6 +45,7 @@ def test_controllers_settle_and_hold_on_the_angle_alone(controller):
 
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+@pytest.mark.slow
 def test_a_predictor_gives_the_shipped_dqn_its_hold_back_under_latency(backend):
     """Three steps (30 ms) of latency make the shipped DQN lose h2v's upright; carried to now through
     the plant's map under the torques it commanded since, the reading is the state again."""

@@ -1,23 +1,15 @@
 """`mjcyl evaluate`: JSON and table output, plots, and clear errors for bad input."""
 
 import json
-import shutil
-import subprocess
-import sys
 
 import pytest
+from conftest import cli
 
 KEYS = {"ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches", "task", "backend"}
 
 
-def mjcyl(*args, env=None):
-    exe = shutil.which("mjcyl")
-    cmd = [exe] if exe else [sys.executable, "-m", "mjcyl.cli"]
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300, env=env)
-
-
 def test_json_and_plots(tmp_path):
-    out = mjcyl(
+    out = cli(
         "evaluate", "--controller", "su", "--task", "v2h", "--backend", "analytic", "--json", "--plot", str(tmp_path)
     )
     assert out.returncode == 0, out.stderr
@@ -30,11 +22,10 @@ def test_json_and_plots(tmp_path):
     ]
 
 
-def test_dp_table_on_mujoco_with_a_cache(tmp_path):
-    import os
-
-    env = {**os.environ, "MJCYL_CACHE": str(tmp_path)}
-    out = mjcyl("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "mujoco", "--mass", "0.025", env=env)
+@pytest.mark.slow
+def test_dp_table_on_mujoco_with_a_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJCYL_CACHE", str(tmp_path))
+    out = cli("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "mujoco", "--mass", "0.025")
     assert out.returncode == 0, out.stderr
     assert "DP on v2h (mujoco, discrete actions): m 25 g" in out.stdout and "settling_time" in out.stdout
     assert len(list((tmp_path / "dp").glob("*.npz"))) == 1
@@ -54,7 +45,7 @@ def h2h_policy(tmp_path):
 
 
 def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
-    out = mjcyl(
+    out = cli(
         "evaluate",
         "--controller",
         "dqn",
@@ -71,8 +62,9 @@ def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
     # an untrained net may push one way for good: the cylinder then rolls ever faster until the
     # rolling model stops holding, where the analytic backend ends the episode
     assert result["steps"] == 2048 or (result["contact"] != "rolling" and result["steps"] == result["contact_step"])
-    out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(h2h_policy), "--task", "h2v")
-    assert out.returncode == 0 and "trained for task 'h2h', not 'h2v'" in out.stderr
+    with pytest.warns(UserWarning, match="trained for task 'h2h', not 'h2v'"):
+        out = cli("evaluate", "--controller", "dqn", "--policy", str(h2h_policy), "--task", "h2v")
+    assert out.returncode == 0
 
 
 @pytest.mark.parametrize(
@@ -86,7 +78,7 @@ def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
     ],
 )
 def test_bad_input_is_a_clear_error(args, message):
-    out = mjcyl("evaluate", *args)
+    out = cli("evaluate", *args)
     assert out.returncode == 2 and message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
 
@@ -94,6 +86,6 @@ def test_bad_input_is_a_clear_error(args, message):
 def test_a_file_that_is_no_policy_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.zip"
     bad.write_text("not a zip")
-    out = mjcyl("evaluate", "--controller", "dqn", "--policy", str(bad))
+    out = cli("evaluate", "--controller", "dqn", "--policy", str(bad))
     assert out.returncode == 2 and "is not a stable-baselines3 policy" in out.stderr
     assert "Traceback" not in out.stderr

@@ -356,6 +356,7 @@ def _the_run(out: Path) -> dict:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers die with the driver on Linux (prctl)")
+@pytest.mark.slow
 def test_a_sigterm_leaves_no_scratch_and_records_the_run_as_interrupted(tmp_path):
     out = tmp_path / "study"
     proc = _start_study(out, str(tmp_path))
@@ -371,6 +372,7 @@ def test_a_sigterm_leaves_no_scratch_and_records_the_run_as_interrupted(tmp_path
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers die with the driver on Linux (prctl)")
+@pytest.mark.slow
 def test_a_sigkill_leaves_scratch_that_the_next_run_removes_and_marks_interrupted(tmp_path):
     out = tmp_path / "study"
     proc = _start_study(out, str(tmp_path))

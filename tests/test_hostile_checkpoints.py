@@ -59,6 +59,7 @@ def resume(task: str, run: Path, *extra: str) -> int:
     return main(["train", "--task", task, "--out", str(run), "--resume", "--timesteps", "3000", *SETS, *extra])
 
 
+@pytest.mark.slow
 def test_the_bytes_checked_are_the_bytes_loaded(runs, tmp_path, monkeypatch):
     """A watcher that swaps the pickled files right after their signature checks (the issue's race,
     which won first try) changes nothing: what is loaded is what was read once and checked."""
@@ -174,6 +175,7 @@ def test_an_edited_index_is_refused_in_one_line_even_when_trusted(runs, tmp_path
         assert "is not a checkpoint's index" in err and str(index) in err, err
 
 
+@pytest.mark.slow
 def test_a_full_disk_leaves_the_last_checkpoint_whole_and_no_litter(runs, tmp_path, monkeypatch):
     run = copy(runs["v2h"], tmp_path / "run")
     before = json.loads((run / "checkpoint" / "checkpoint.json").read_text())

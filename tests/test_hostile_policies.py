@@ -156,6 +156,7 @@ print(json.dumps(results))
 """
 
 
+@pytest.mark.slow
 def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb(tmp_path):
     files = hostile_files(tmp_path)
     paths = {name: str(path) for name, path in files.items()}
@@ -172,6 +173,7 @@ def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb
         assert result["peak_mb"] < 300, (name, result)
 
 
+@pytest.mark.slow
 def test_each_refusal_says_what_is_wrong(tmp_path):
     files = hostile_files(tmp_path)
     expected = {

@@ -64,6 +64,7 @@ if __name__ == "__main__":  # spawn and forkserver import this file again in eac
 
 
 @pytest.mark.parametrize("method", ["spawn", "forkserver"])
+@pytest.mark.slow
 def test_fresh_worker_processes_find_the_env(method, tmp_path):
     """SB3's SubprocVecEnv workers never import mjcyl themselves: the module-prefixed id has Gymnasium
     import it (Gymnasium 1.x dropped the entry-point plugins that would register it on its import)."""

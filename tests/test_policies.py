@@ -26,14 +26,14 @@ SMOOTH_BAND = 0.002  # rad: the error band in the hold
 
 
 @pytest.fixture(scope="module")
-def dp_ise(tmp_path_factory):
-    directory = tmp_path_factory.mktemp("dp-cache")
+def dp_ise():
+    """The DP's ISE per (task, backend), from the run's shared cache (conftest.py)."""
     cache = {}
 
     def ise(task: str, backend: str) -> float:
         if (task, backend) not in cache:
             env = EllipticCylinderEnv(task=task, backend=backend)
-            solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=False, directory=directory)
+            solution = cached_solve(env.plant, env.theta0, env.theta_ref, progress=False)
             from mjcyl.control.dp import DPController
 
             cache[task, backend] = rollout(env, DPController(solution)).metrics()["ise"]
@@ -59,6 +59,7 @@ def dqn_episode():
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.slow
 def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, dp_ise, dqn_episode):
     controller, metrics = dqn_episode(task, backend)
     assert controller.meta["task"] == task and controller.meta["config"] in ("fast", "paper")
@@ -68,6 +69,7 @@ def test_shipped_policy_is_near_the_optimum_and_beats_the_paper(task, backend, d
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.slow
 def test_shipped_robust_policy_holds_lab_cylinders_and_the_nominal_one(task, backend, dp_ise):
     """The robust DQN (mjcyl/policies/<task>-robust.zip), played as shipped: on the nominal cylinder
     without noise within 15 % of the DP's ISE, and settled by 3 s on two lab cylinders with the lab's
@@ -83,6 +85,7 @@ def test_shipped_robust_policy_holds_lab_cylinders_and_the_nominal_one(task, bac
 
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.slow
 def test_shipped_smooth_policy_meets_its_goals(task, backend, dp_ise, dqn_episode):
     """The continuous-torque policy shipped for the task (the best algorithm's): ISE within 5 % of
     the optimum, a hold within 2 mrad, settled no later than the paper's RL, a tenth of the shipped

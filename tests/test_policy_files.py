@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import cli
 from stable_baselines3 import DQN
 
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
@@ -115,13 +116,12 @@ def test_the_library_never_runs_a_payload(tmp_path, where):
 @pytest.mark.parametrize("command", ["evaluate", "render"])
 def test_the_cli_never_runs_a_payload_unless_told_to(tmp_path, command):
     marker = tmp_path / "ran"
-    base = [sys.executable, "-m", "mjcyl.cli", command, "--controller", "dqn", "--task", "h2v"]
-    base += ["--backend", "analytic"]
+    base = [command, "--controller", "dqn", "--task", "h2v", "--backend", "analytic"]
     if command == "render":
         base += ["--seconds", "0.2", "--width", "64", "--height", "48", "--out", str(tmp_path / "r.mp4")]
     for where in PLACES:
         evil = with_payload(where, marker, tmp_path)
-        out = subprocess.run([*base, "--policy", str(evil)], capture_output=True, text=True, timeout=300)
+        out = cli(*base, "--policy", str(evil))
         if where == "weights":
             assert out.returncode == 2 and "--trust-policy" in out.stderr and "Traceback" not in out.stderr
         else:
@@ -129,11 +129,12 @@ def test_the_cli_never_runs_a_payload_unless_told_to(tmp_path, command):
         assert not marker.exists(), where
     if command == "evaluate":  # the flag does what its help says: it unpickles
         evil = with_payload("extra", marker, tmp_path)
-        subprocess.run([*base, "--policy", str(evil), "--trust-policy"], capture_output=True, timeout=300)
+        cli(*base, "--policy", str(evil), "--trust-policy")
         assert marker.exists()
 
 
 @pytest.mark.filterwarnings("ignore:You are probably loading a DQN model saved with SB3")  # no optimizer state
+@pytest.mark.slow
 def test_shipped_policies_act_as_through_dqn_load():
     """Bit for bit: the Q-values of 4000 states, and whole episodes (on the analytic backend: what
     is read does not depend on the plant)."""
@@ -193,6 +194,7 @@ def test_what_plain_reading_refuses_it_says_and_names_the_flag(tmp_path):
         read_policy(tmp_path / "junk.zip")
 
 
+@pytest.mark.slow
 def test_a_checkpoint_from_elsewhere_is_not_resumed_unasked(tmp_path):
     config = FAST.replace(learning_starts=500, eval_freq=1000, checkpoint_freq=1000, buffer_size=10_000, patience=-1)
     run = tmp_path / "run"
@@ -203,14 +205,13 @@ def test_a_checkpoint_from_elsewhere_is_not_resumed_unasked(tmp_path):
     replay.write_bytes(payload_bytes(marker))  # a run folder someone hands over, with a payload
     with pytest.raises(UntrustedFileError, match="--trust-checkpoint"):
         train("v2h", config=config, timesteps=4000, out=run, resume=True, progress=False)
-    cli = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--out", str(run), "--resume"]
-    cli += ["--timesteps", "4000", *(f"--set={k}={getattr(config, k)}" for k in ("learning_starts", "eval_freq"))]
-    cli += [f"--set=checkpoint_freq={config.checkpoint_freq}", f"--set=buffer_size={config.buffer_size}"]
-    cli += ["--set=patience=-1"]
-    out = subprocess.run(cli, capture_output=True, text=True, timeout=300)
+    args = ["train", "--task", "v2h", "--out", str(run), "--resume", "--timesteps", "4000"]
+    args += [f"--set={k}={getattr(config, k)}" for k in ("learning_starts", "eval_freq", "checkpoint_freq")]
+    args += [f"--set=buffer_size={config.buffer_size}", "--set=patience=-1"]
+    out = cli(*args)
     assert out.returncode == 2 and "--trust-checkpoint" in out.stderr and "Traceback" not in out.stderr
     assert not marker.exists()
-    out = subprocess.run([*cli, "--trust-checkpoint"], capture_output=True, text=True, timeout=300)
+    out = cli(*args, "--trust-checkpoint")
     assert marker.exists()  # told to trust it, --resume unpickles it, as its help says
 
 

@@ -201,6 +201,7 @@ print("triton" if loaded else "no-triton", float(picture.std()), float(env.rende
 """
 
 
+@pytest.mark.slow
 def test_render_then_build_and_train_a_dqn_in_one_process():
     """Issue 13: with the default torch build, its triton used to crash a process that had rendered
     (two LLVMs, mjcyl.gl's docstring says why). In a child process, so a crash fails this test
@@ -228,6 +229,7 @@ def test_gl_started_before_mjcyl_is_a_warning_not_a_crash():
     assert "RuntimeWarning" in out.stderr and "Import mjcyl before anything renders" in out.stderr
 
 
+@pytest.mark.slow
 def test_render_cli_writes_an_mp4(tmp_path):
     out = subprocess.run(
         [
@@ -261,6 +263,7 @@ def test_render_cli_writes_an_mp4(tmp_path):
     assert len(frames) == 15 and frames[0].shape == (240, 320, 3)
 
 
+@pytest.mark.slow
 def test_plots_are_written(tmp_path):
     env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", episode_steps=200)
     traj = rollout(env, SwingUpLQR(env.plant, env.theta_ref))

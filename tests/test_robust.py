@@ -4,6 +4,7 @@ plain-data reading), the randomized/sensor training env, and the evaluation on h
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from stable_baselines3 import DQN
 
@@ -29,6 +30,7 @@ def test_the_previous_action_is_the_last_torque_in_tau_max_and_zero_at_a_start()
     assert plain.shape == (3, 3)
 
 
+@pytest.mark.slow
 def test_a_robust_policy_is_read_as_plain_data_and_plays_its_last_action(tmp_path):
     # one evaluation on the lab's cylinders (it picks best.zip; each costs ~20 s, whatever the number of cylinders)
     config = ROBUST.replace(learning_starts=200, eval_freq=800, n_envs=4, buffer_size=2000, checkpoint_freq=10**6)

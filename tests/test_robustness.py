@@ -32,6 +32,7 @@ def test_the_lab_set_is_drawn_once_within_its_ranges():
     assert "actuator_lag" not in dict(oracle.plant) and oracle.latency == 0 and oracle.sigma_theta == 0
 
 
+@pytest.mark.slow
 def test_a_case_plays_the_controller_designed_for_the_nominal_cylinder_on_the_true_one():
     """SU built for the nominal 20 g cylinder, in an env of a 25 g one with the lab's sensor: the case is
     that episode, and not the one of SU designed for 25 g. (With viscous 2e-5 added it would stall
@@ -52,6 +53,7 @@ def test_a_case_plays_the_controller_designed_for_the_nominal_cylinder_on_the_tr
     assert result["success"] is True and result["settling_time"] <= 3.0
 
 
+@pytest.mark.slow
 def test_failing_to_hold_is_no_success_and_the_oracle_is_a_floor():
     """Three steps of latency: SU's hold on v2h chatters out of the band (its ISE barely moves, which
     is why ISE alone is no verdict); the oracle for the nominal cylinder is the DP's, below both."""
@@ -66,6 +68,7 @@ def test_failing_to_hold_is_no_success_and_the_oracle_is_a_floor():
     assert oracle["ise"] < su_levels  # the optimum over the same three torques
 
 
+@pytest.mark.slow
 def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
     argv = ["robustness", "--controller", "su", "--task", "v2h", "--axes", "latency", "--lab-size", "1"]
     argv += ["--out", str(tmp_path), "--workers", "1", "--json"]

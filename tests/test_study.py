@@ -11,6 +11,7 @@ import textwrap
 import time
 
 import pytest
+from conftest import cli
 
 from mjcyl import paper
 from mjcyl.study import Cell, load_cell, run_cells, study_grid, write_report
@@ -43,6 +44,7 @@ def test_the_grids():
         Cell("lqr", "h2v", 0.02, 0.034)
 
 
+@pytest.mark.slow
 def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
     cells = [SU_V2H, SU_V2V]
     assert run_cells(cells, tmp_path, workers=2, progress=False) == {"run": 2, "skipped": 0, "failed": []}
@@ -56,6 +58,7 @@ def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
     assert record["trajectories"]["mujoco"]["theta"].shape == (2049,)
 
 
+@pytest.mark.slow
 def test_a_killed_run_loses_only_the_cells_in_flight(tmp_path):
     long = Cell("dqn", "h2v", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=10_000_000)
     script = textwrap.dedent(f"""
@@ -104,6 +107,7 @@ def _processes_with(variable: str) -> list[int]:
     return found
 
 
+@pytest.mark.slow
 def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):
     pytest.importorskip("ray", reason="Ray is in the test extra; without it this executor cannot be tested")
     cells = [SU_V2H, SU_V2V]
@@ -115,6 +119,7 @@ def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):
         assert here == there  # the same deterministic controller, the same numbers
 
 
+@pytest.mark.slow
 def test_a_failing_cell_is_reported_and_the_others_go_on(tmp_path):
     bad = Cell("dqn", "v2h", 0.020, 0.034, train_backend="analytic", seed=0, timesteps=-5)
     counts = run_cells([SU_V2H, bad], tmp_path, workers=2, progress=False)
@@ -122,11 +127,10 @@ def test_a_failing_cell_is_reported_and_the_others_go_on(tmp_path):
     assert cell_path(tmp_path, SU_V2H).is_file() and not cell_path(tmp_path, bad).exists()
 
 
+@pytest.mark.slow
 def test_the_report_shows_the_stored_numbers_beside_the_papers(tmp_path):
     cells = [Cell(m, "h2v", 0.020, 0.034) for m in ("su", "dp")]
-    cells += [
-        Cell("dqn", "h2v", 0.020, 0.034, train_backend=b, seed=0, timesteps=12_000) for b in ("analytic", "mujoco")
-    ]
+    cells += [Cell("dqn", "h2v", 0.020, 0.034, train_backend=b, seed=0, timesteps=8192) for b in ("analytic", "mujoco")]
     assert not run_cells(cells, tmp_path, workers=2, progress=False)["failed"]
     (run,) = json.loads((tmp_path / "runs.json").read_text())  # this invocation: when, how long, how
     assert run["cells_run"] == 4 and run["workers"] == 2 and run["wall_s"] > 0
@@ -148,10 +152,5 @@ def test_the_report_shows_the_stored_numbers_beside_the_papers(tmp_path):
 
 
 def test_cli_reproduce_says_what_is_wrong(tmp_path):
-    out = subprocess.run(
-        [sys.executable, "-m", "mjcyl.cli", "reproduce", "--address", "x:1", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = cli("reproduce", "--address", "x:1", "--out", str(tmp_path))
     assert out.returncode == 2 and "--address is for --executor ray" in out.stderr

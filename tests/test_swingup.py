@@ -17,6 +17,7 @@ PAPER_ISE = {"h2v": 3.09, "h2h": 12.87}
 @pytest.mark.parametrize("action_type", ["continuous", "discrete"])
 @pytest.mark.parametrize("backend", ["analytic", "mujoco"])
 @pytest.mark.parametrize("task", sorted(PAPER_SETTLING))
+@pytest.mark.slow
 def test_su_settles_at_least_as_well_as_the_paper(task, backend, action_type):
     env = EllipticCylinderEnv(task=task, backend=backend, action_type=action_type)
     su = SwingUpLQR(env.plant, env.theta_ref)

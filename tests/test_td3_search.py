@@ -70,6 +70,7 @@ def test_search_finds_the_grids_best_torque_and_where_it_beats_the_actor():
     np.testing.assert_array_equal(better.numpy().ravel(), [1.0, 1.0, 1.0])
 
 
+@pytest.mark.slow
 def test_with_both_terms_off_its_training_step_is_sb3s_td3():
     """SearchTD3.train restates SB3's TD3.train around actor_loss: with both terms at 0 it must train
     the same networks as SB3's own, from the same seed."""
@@ -102,6 +103,7 @@ def test_td3_without_the_terms_is_sb3s_and_the_terms_are_td3s_only():
         get_config("td3").replace(action_search=1)
 
 
+@pytest.mark.slow
 def test_mjcyl_train_runs_resumes_and_saves_a_plain_td3_policy(tmp_path):
     config = get_config("td3-swing").replace(
         n_envs=4, learning_starts=200, eval_freq=600, checkpoint_freq=600, buffer_size=5000, patience=-1,

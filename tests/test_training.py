@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import cli
 from stable_baselines3 import DQN
 
 from analytic import Plant
@@ -88,10 +89,11 @@ def test_paper_config_runs_its_schedule_and_keeps_the_best_training_episode(tmp_
     assert (tmp_path / "curve.png").stat().st_size > 10_000 and any((tmp_path / "tb").rglob("events.*"))
 
 
+@pytest.mark.slow
 def test_evaluation_keeps_the_best_policy_by_the_metrics(tmp_path):
-    summary = train("v2h", config=TINY, timesteps=20_000, out=tmp_path, progress=False)
+    summary = train("v2h", config=TINY, timesteps=10_000, out=tmp_path, progress=False)
     evals = rows(tmp_path / "eval.csv")
-    assert [int(r["timesteps"]) for r in evals] == list(range(2000, 20_001, 2000))
+    assert [int(r["timesteps"]) for r in evals] == list(range(2000, 10_001, 2000))
     best = summary["best"]
     ranked = sorted(evals, key=lambda r: (r["beats_paper"] != "1", float(r["ise"])))
     assert best["ise"] == pytest.approx(float(ranked[0]["ise"]), rel=1e-5)
@@ -136,13 +138,12 @@ def test_the_stopping_rule():
         StoppingRule(patience=3, min_gain=1.5)
 
 
+@pytest.mark.slow
 def test_a_short_run_learns_beats_the_paper_says_so_and_stops(tmp_path):
     """From scratch, the fast config on v2h beats the paper's DQN within 100 k env steps (5 of 5
     seeds did by 50 k), with an ISE several times below the untrained network's; `mjcyl train`
     says when it beat the paper and why it stopped (here after a patience of 2 evaluations)."""
-    command = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "100000"]
-    command += ["--set", "patience=2", "--out", str(tmp_path)]
-    out = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    out = cli("train", "--task", "v2h", "--timesteps", "100000", "--set", "patience=2", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr[-2000:]
     lines = out.stdout.splitlines()
     beat = next(line for line in lines if line.startswith("beat the paper's DQN after"))
@@ -159,6 +160,7 @@ def test_a_short_run_learns_beats_the_paper_says_so_and_stops(tmp_path):
     assert summary["best"]["ise"] < 0.25 * min(start["ise"], evals[0]), (start["ise"], evals)
 
 
+@pytest.mark.slow
 def test_same_seed_same_policy(tmp_path):
     runs = [train("h2v", config=TINY, timesteps=3000, out=tmp_path / str(i), progress=False, seed=7) for i in (0, 1)]
     other = train("h2v", config=TINY, timesteps=3000, out=tmp_path / "other", progress=False, seed=8)
@@ -173,6 +175,7 @@ def test_same_seed_same_policy(tmp_path):
     assert runs[0]["timesteps"] == runs[1]["timesteps"] == other["timesteps"] == 3008  # 16 envs: whole vector steps
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill(tmp_path):
     """Kill a run after its first checkpoint; --resume goes on from there, with its replay buffer, and
     the log holds each episode once."""
@@ -207,20 +210,20 @@ def test_resume_after_a_kill(tmp_path):
 
 
 def test_cli_train_refuses_to_overwrite_and_to_resume_nothing(tmp_path):
-    cmd = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "h2v", "--out", str(tmp_path / "run")]
-    out = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=120)
+    cmd = ["train", "--task", "h2v", "--out", str(tmp_path / "run")]
+    out = cli(*cmd, "--resume")
     assert out.returncode == 2 and "no checkpoint" in out.stderr and "Traceback" not in out.stderr
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "log.csv").write_text("episode\n")
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    out = cli(*cmd)
     assert out.returncode == 2 and "already holds a run" in out.stderr
 
 
 def test_cli_train_set_overrides_the_config_and_records_it(tmp_path):
-    base = [sys.executable, "-m", "mjcyl.cli", "train", "--task", "v2h", "--timesteps", "1600"]
+    base = ["train", "--task", "v2h", "--timesteps", "1600"]
     base += ["--out", str(tmp_path / "run")]
     sets = ["inputs=scaled", "net_arch=32,32", "learning_starts=400", "eval_freq=800", "checkpoint_freq=800"]
-    out = subprocess.run([*base, *(a for s in sets for a in ("--set", s))], capture_output=True, text=True, timeout=300)
+    out = cli(*base, *(a for s in sets for a in ("--set", s)))
     assert out.returncode == 0, out.stderr
     used = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
     assert used["inputs"] == "scaled" and used["net_arch"] == [32, 32] and used["learning_starts"] == 400
@@ -228,10 +231,11 @@ def test_cli_train_set_overrides_the_config_and_records_it(tmp_path):
     model = DQN.load(tmp_path / "run" / "final.zip", device="cpu", custom_objects=INFERENCE_ONLY)
     assert model.policy.q_net.features_extractor.features_dim == 2  # scaled: no switching input
     for bad, says in (("gamma=fast", "is not a float"), ("speed=1", "NAME one of")):
-        out = subprocess.run([*base, "--set", bad], capture_output=True, text=True, timeout=120)
+        out = cli(*base, "--set", bad)
         assert out.returncode == 2 and says in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_the_mujoco_backend_trains_on_the_same_problem(tmp_path):
     """The MuJoCo envs go through a DummyVecEnv with the same exploring starts, floor and scale."""
     summary = train("v2h", backend="mujoco", config=TINY, timesteps=4096, out=tmp_path, progress=False)

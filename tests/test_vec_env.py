@@ -116,6 +116,7 @@ def test_each_env_steps_like_an_env_built_for_its_drawn_cylinder(extra):
     assert worst < 1e-10, worst
 
 
+@pytest.mark.slow
 def test_sensor_noise_is_seeded_and_has_its_sigma_latency_shifts_by_k_steps():
     sigma, k = (2e-3, 0.05), 3
     actions = np.random.default_rng(0).integers(0, 3, size=(300, 64))
