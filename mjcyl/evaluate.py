@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
-from mjcyl.control.trained import ALGORITHMS, ActorController, DQNController, policies_folder
+from mjcyl.control.shipped import ALGORITHMS, policies_folder
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.rollout import Trajectory, rollout
@@ -92,6 +92,8 @@ def evaluate(
         **traj.metrics(),
     }
     if controller in ALGORITHMS:  # the file played, shipped or given (Estimated wraps the controller)
+        from mjcyl.control.trained import ActorController, DQNController
+
         trained = getattr(policy_controller, "controller", policy_controller)
         assert isinstance(trained, DQNController | ActorController)  # make_controller: load_policy's, for these
         result["policy"] = str(trained.path)

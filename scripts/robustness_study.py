@@ -42,7 +42,7 @@ def summary_path(out: Path, label: str, task: str, backend: str) -> Path:
 
 
 def run(out: Path, tasks, backends, labels, workers: int) -> None:
-    from mjcyl.control.trained import shipped_policy
+    from mjcyl.control.shipped import shipped_policy
     from mjcyl.files import write_atomic
     from mjcyl.study.robustness import robustness, table
 

@@ -3,7 +3,7 @@ against the DP optimum and the paper's DQN.
 
     python scripts/ship_policy.py runs/h2v-analytic-fast-s0 [runs/v2v-analytic-sac-s2 ...]
 
-Names, as mjcyl.control.trained.shipped_policy reads them: <task>.zip for a DQN of the fast config,
+Names, as mjcyl.control.shipped.shipped_policy reads them: <task>.zip for a DQN of the fast config,
 <task>-robust.zip for the robust config, <task>-<algo>.zip for a continuous-torque policy (sac, td3,
 ppo). The copy drops what only training needs (the optimizers' moment estimates, the replay buffer's
 settings, separate copies of the target networks' weights); `mjcyl evaluate --controller <algo>`

@@ -10,7 +10,7 @@ from conftest import cli
 def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_path):
     """On v2h, where a smooth policy is shipped beside the DQN: its row next to the DQN's; on the
     analytic backend, for time. (CI runs the README's `mjcyl demo`, h2v on MuJoCo, on its own.)"""
-    from mjcyl.control.trained import shipped_continuous
+    from mjcyl.control.shipped import shipped_continuous
 
     out = cli("demo", "--task", "v2h", "--backend", "analytic", "--out-dir", str(tmp_path))
     assert out.returncode == 0, out.stderr

@@ -177,7 +177,7 @@ def test_evaluate_says_never_for_an_episode_that_settles_only_in_its_last_second
 
 
 def test_the_header_names_the_policy_played(tmp_path, capsys):
-    from mjcyl.control.trained import shipped_policy
+    from mjcyl.control.shipped import shipped_policy
 
     mine = tmp_path / "mine.zip"
     shutil.copy(shipped_policy("v2h"), mine)

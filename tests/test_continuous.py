@@ -130,7 +130,7 @@ def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path, caps
 
 def test_robustness_plays_the_shipped_smooth_policy_designed_for_the_nominal_cylinder():
     """mjcyl robustness --controller td3: the policy shipped for v2h, nominal design, on a sweep point."""
-    from mjcyl.control.trained import shipped_continuous
+    from mjcyl.control.shipped import shipped_continuous
     from mjcyl.study.robustness import run_case, sweep_case
 
     algo = shipped_continuous("v2h")

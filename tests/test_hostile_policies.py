@@ -19,7 +19,8 @@ import torch
 
 from mjcyl.cli import main
 from mjcyl.control.policy_file import MAX_MEMBER_BYTES, UnsafePolicyError, read_policy
-from mjcyl.control.trained import load_policy, shipped_policy
+from mjcyl.control.shipped import shipped_policy
+from mjcyl.control.trained import load_policy
 
 H2V = math.pi / 2
 
@@ -139,7 +140,8 @@ def hostile_files(folder: Path) -> dict[str, Path]:
 
 READ = """
 import json, math, resource, sys, time
-from mjcyl.control.trained import load_policy, shipped_policy
+from mjcyl.control.shipped import shipped_policy
+from mjcyl.control.trained import load_policy
 load_policy(shipped_policy("h2v", "td3"), "h2v", math.pi / 2)  # imports and first allocations done
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 results = {}
@@ -285,7 +287,7 @@ def test_a_network_of_another_env_or_algorithm_is_refused(tmp_path):
 def test_the_shipped_policies_still_read(tmp_path):
     """The bounds sit well above what the project's own policies need (the caps' margin)."""
     from mjcyl.control.policy_file import parameter_count
-    from mjcyl.control.trained import policies_folder
+    from mjcyl.control.shipped import policies_folder
 
     for path in sorted(policies_folder().glob("*.zip")):
         safe = read_policy(path)

@@ -7,7 +7,7 @@ import pytest
 
 from mjcyl.control import make_controller
 from mjcyl.control.dp import cached_solve
-from mjcyl.control.trained import shipped_continuous
+from mjcyl.control.shipped import shipped_continuous
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.lab import SUCCESS_BY
 from mjcyl.paper import PAPER_RL, beats_paper_rl

@@ -21,7 +21,8 @@ from conftest import cli
 from stable_baselines3 import DQN
 
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
-from mjcyl.control.trained import INFERENCE_ONLY, load_policy, policies_folder, shipped_policy
+from mjcyl.control.shipped import policies_folder, shipped_policy
+from mjcyl.control.trained import INFERENCE_ONLY, load_policy
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.evaluate import evaluate
 from mjcyl.rollout import rollout
@@ -158,7 +159,8 @@ def test_shipped_policies_act_as_through_dqn_load():
 
 def test_shipped_smooth_policies_act_as_through_their_algorithms_load():
     """Bit for bit: the actions of 4000 states, plain reading against SB3's own load."""
-    from mjcyl.control.trained import CONTINUOUS, algorithm_class, policy_actions
+    from mjcyl.control.shipped import CONTINUOUS
+    from mjcyl.control.trained import algorithm_class, policy_actions
 
     rng = np.random.default_rng(1)
     shipped = [(task, algo) for task in TASKS for algo in CONTINUOUS if (POLICIES / f"{task}-{algo}.zip").is_file()]

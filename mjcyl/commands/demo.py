@@ -18,7 +18,7 @@ def run(args: argparse.Namespace) -> int:
     gl.check()  # before the work: no GL is a one-line error, not one after a minute
     from mjcyl import plots
     from mjcyl.control import shipped_policy
-    from mjcyl.control.trained import shipped_continuous
+    from mjcyl.control.shipped import shipped_continuous
     from mjcyl.evaluate import comparison, evaluate
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video

@@ -4,11 +4,26 @@ continuous-torque policies (SAC, TD3, PPO)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from mjcyl.control.base import Controller, Quantized
 from mjcyl.control.dp import DPController, cached_solve
+from mjcyl.control.shipped import CONTINUOUS, shipped_policy
 from mjcyl.control.swingup import SwingUpLQR
-from mjcyl.control.trained import CONTINUOUS, ActorController, DQNController, load_policy, shipped_policy
+
+if TYPE_CHECKING:
+    from mjcyl.control.trained import ActorController, DQNController, load_policy
+
+TRAINED = ("ActorController", "DQNController", "load_policy")  # they bring torch: imported when first used
+
+
+def __getattr__(name: str) -> Any:
+    if name in TRAINED:
+        from mjcyl.control import trained
+
+        return getattr(trained, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 CONTROLLERS = ("su", "dp", "dqn", *CONTINUOUS)
 NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"} | {a: "continuous" for a in CONTINUOUS}
@@ -59,6 +74,8 @@ def make_controller(
         path = shipped_policy(env.task, policy if name == "dqn" else name)
     else:
         path = policy
+    from mjcyl.control.trained import load_policy
+
     return load_policy(path, env.task, env.theta_ref, env.tau_max, trust=trust_policy, algo=name)
 
 

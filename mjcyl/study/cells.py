@@ -54,18 +54,19 @@ RUN_FIELDS = {
 
 def run_cell(cell: Cell) -> dict:
     """Do the cell's work and return its result (see module doc)."""
-    import torch
-
     from mjcyl import rewards
     from mjcyl.evaluate import evaluate
-    from mjcyl.training import FAST, train
 
-    torch.set_num_threads(1)  # one core per cell: the pool runs them side by side
     start = time.perf_counter()
     result: dict = {"key": cell.key, "cell": cell.to_dict(), "evaluations": {}, "trajectories": {}}
     with tempfile.TemporaryDirectory(prefix=f"mjcyl-{cell.key}-") as scratch:
         policy = None
         if cell.method == "dqn":
+            import torch
+
+            from mjcyl.training import FAST, train
+
+            torch.set_num_threads(1)  # one core per cell: the pool runs them side by side
             assert cell.train_backend is not None and cell.seed is not None  # Cell: a dqn cell has both
             run = Path(scratch) / "run"
             summary = train(

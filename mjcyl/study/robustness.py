@@ -64,16 +64,19 @@ UNITS = {
 
 def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
-    import torch
 
     from mjcyl.control import NATIVE_ACTION_TYPE, Controller, DPController, make_controller
     from mjcyl.control.dp import cached_solve
     from mjcyl.control.estimator import Estimated, torque_of
+    from mjcyl.control.shipped import ALGORITHMS
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
     from mjcyl.wrappers import sensed
 
-    torch.set_num_threads(1)
+    if case.controller in ALGORITHMS:  # a network: one thread, as the pool runs cases side by side
+        import torch
+
+        torch.set_num_threads(1)
     controller: Controller
     if case.controller == "oracle":
         plant = case.true_plant()  # an oracle's case holds no lag: Case.oracle()
@@ -166,7 +169,7 @@ def robustness(
         raise ValueError(f"unknown controller {controller!r}; valid: {list(CONTROLLERS)}")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
-    from mjcyl.control.trained import ALGORITHMS, CONTINUOUS, shipped_policy
+    from mjcyl.control.shipped import ALGORITHMS, CONTINUOUS, shipped_policy
 
     if policy is not None and controller not in ALGORITHMS:
         raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")

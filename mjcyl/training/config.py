@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from mjcyl.control.features import INPUTS
-from mjcyl.control.trained import ALGORITHMS
+from mjcyl.control.shipped import ALGORITHMS
 from mjcyl.lab import LAB
 
 
