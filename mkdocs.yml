@@ -38,10 +38,12 @@ nav:
   - Realism table: realism-table.md
   - Training: training-guide.md
   - Training recipes: recipes.md
+  - Recipes, trained again: recipe-check.md
   - Training studies: training.md
   - Robustness: robustness.md
   - Reproducing the paper: reproduce.md
   - Validation: validation.md
   - Files from others: safety.md
   - Architecture: architecture.md
+  - Developing: developing.md
   - API reference: api.md
