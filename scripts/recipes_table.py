@@ -16,7 +16,8 @@ HEADER = """# Training recipes
 `mjcyl train --task T --algo A` trains the config below for that task, unless `--config` names
 another; where no recipe meets the goals it trains the algorithm's own config and says so. Generated
 from `mjcyl/training/recipes.py` by `python scripts/recipes_table.py`; the runs behind each line are in
-[training.md](training.md).
+[training.md](training.md). [recipe-check.md](recipe-check.md) trains each recipe once more from
+scratch, as `mjcyl train --task T --algo A` does, and checks its goals (`python scripts/recipe_check.py`).
 """
 
 

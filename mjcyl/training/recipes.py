@@ -4,7 +4,10 @@ config and says that it is experimental there. docs/recipes.md is generated from
 (`python scripts/recipes_table.py`); each entry says what was measured (docs/training.md has the runs).
 
 The goals: a DQN beats the paper's DQN (mjcyl.paper); a continuous policy also holds within 2 mrad
-and still settles with the sensor one step late (docs/training.md, issue 17).
+and still settles with the sensor one step late (docs/training.md, issue 17). The TD3 seeds were
+counted before issue 28 made a broken contact end the episode with a charge; TD3's training differs
+from that rule on (from its first evaluation with learning), and seed 0 of each was trained again
+since (scripts/recipe_check.py, docs/recipe-check.md).
 """
 
 from __future__ import annotations
@@ -20,14 +23,15 @@ class Recipe(NamedTuple):
     measured: str  # what meeting the goals rests on
 
 
+BEFORE_28 = "before issue 28"  # its contact rule changed TD3's training; seed 0 trained again since
 FAST = Recipe("fast", "beats the paper's DQN on 5 of 5 seeds (scripts/stopping_rule.py)")
 RECIPES: dict[str, dict[str, Recipe]] = {
     "dqn": dict.fromkeys(TASKS, FAST),
     "td3": {
-        "v2h": Recipe("td3", "every goal on 4 of 5 seeds, 79-164 s"),
-        "v2v": Recipe("td3-latency", "every goal on 5 of 5 seeds, 131-415 s"),
-        "h2v": Recipe("td3-es", "every goal on 5 of 5 seeds, 382-473 s"),
-        "h2h": Recipe("td3-es", "every goal on 5 of 5 seeds, 435-514 s"),
+        "v2h": Recipe("td3", f"every goal on 4 of 5 seeds, 79-164 s, {BEFORE_28}; seed 0 since: 1.051 x, misses ISE"),
+        "v2v": Recipe("td3-latency", f"every goal on 5 of 5 seeds, 131-415 s, {BEFORE_28}; seed 0 since: every goal"),
+        "h2v": Recipe("td3-es", f"every goal on 5 of 5 seeds, 382-473 s, {BEFORE_28}; seed 0 since: 4.4 mrad band"),
+        "h2h": Recipe("td3-es", f"every goal on 5 of 5 seeds, 435-514 s, {BEFORE_28}; seed 0 since: every goal"),
     },
     "sac": {"v2v": Recipe("sac", "every goal on 1 of 5 seeds (seed 0, 105 s): experimental")},
     "ppo": {},  # no task: PPO's own config never met the goals (docs/training.md)
