@@ -6,7 +6,8 @@ Per (task, algorithm) with a recipe: the config `mjcyl train` picks (mjcyl.train
 from scratch with its own budget and stopping rule on the analytic backend, then its best.zip
 played on both backends. The goals: a DQN beats the paper's DQN (mjcyl.paper.beats_paper_rl); a
 continuous policy meets the five of scripts/smooth_goals.py. Prints docs/recipe-check.md, its
-table with the command that regenerates it; a run folder already there is read, not trained again.
+table with the command that regenerates it; a run folder already there (named by task, config and
+seed) is read, not trained again.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> None:
             if task not in RECIPES[algo]:
                 continue
             config, _ = config_for(task, algo)
-            run = args.out / f"{task}-{algo}-s{args.seed}"
+            run = args.out / f"{task}-{config.name}-s{args.seed}"
             if (run / "summary.json").is_file():
                 summary = json.loads((run / "summary.json").read_text())
             else:

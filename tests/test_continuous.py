@@ -122,7 +122,7 @@ def test_cli_algo_picks_its_config_and_refuses_another_algorithms(tmp_path, caps
     sets = ["n_envs=4", "learning_starts=200", "eval_freq=600", "checkpoint_freq=600"]
     assert main([*base, "--algo", "td3", "--out", str(tmp_path / "run"), *(a for s in sets for a in ("--set", s))]) == 0
     used = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
-    assert used["name"] == "td3" and used["algo"] == "td3" and used["n_envs"] == 4
+    assert used["name"] == "td3-es" and used["algo"] == "td3" and used["n_envs"] == 4  # v2h's TD3 recipe
     capsys.readouterr()
     assert main([*base, "--algo", "td3", "--config", "fast", "--out", str(tmp_path / "other")]) == 2
     assert "trains DQN, not --algo td3" in capsys.readouterr().err

@@ -21,7 +21,7 @@ def test_every_recipe_is_a_config_of_its_algorithm_on_a_known_task():
 
 @pytest.mark.parametrize(
     "task, algo, config, trained",
-    [("h2v", "td3", None, "td3-es"), ("v2v", "td3", None, "td3-latency"), ("v2h", "td3", None, "td3"),
+    [("h2v", "td3", None, "td3-es"), ("v2v", "td3", None, "td3-latency"), ("v2h", "td3", None, "td3-es"),
      ("h2h", None, None, "fast"), ("h2v", "td3", "td3-swing", "td3-swing")],
 )  # fmt: skip
 def test_train_picks_the_recipe_that_meets_the_goals(task, algo, config, trained):

@@ -28,7 +28,7 @@ FAST = Recipe("fast", "beats the paper's DQN on 5 of 5 seeds (scripts/stopping_r
 RECIPES: dict[str, dict[str, Recipe]] = {
     "dqn": dict.fromkeys(TASKS, FAST),
     "td3": {
-        "v2h": Recipe("td3", f"every goal on 4 of 5 seeds, 79-164 s, {BEFORE_28}; seed 0 since: 1.051 x, misses ISE"),
+        "v2h": Recipe("td3-es", "every goal on seed 0, the one trained (td3: 1.051 x on seed 0, misses ISE)"),
         "v2v": Recipe("td3-latency", f"every goal on 5 of 5 seeds, 131-415 s, {BEFORE_28}; seed 0 since: every goal"),
         "h2v": Recipe("td3-es", f"every goal on 5 of 5 seeds, 382-473 s, {BEFORE_28}; seed 0 since: 4.4 mrad band"),
         "h2h": Recipe("td3-es", f"every goal on 5 of 5 seeds, 435-514 s, {BEFORE_28}; seed 0 since: every goal"),
