@@ -19,10 +19,8 @@ from pathlib import Path
 
 from smooth_goals import goals
 
-from mjcyl.control.trained import load_policy
-from mjcyl.env import EllipticCylinderEnv
+from mjcyl.evaluate import evaluate
 from mjcyl.paper import beats_paper_rl
-from mjcyl.rollout import rollout
 from mjcyl.tasks import TASKS
 from mjcyl.training import train
 from mjcyl.training.recipes import RECIPES, config_for
@@ -42,8 +40,7 @@ def dqn_goals(path: Path, task: str) -> dict[str, tuple[bool, str]]:
     """Per backend: whether the policy beats the paper's DQN, and its ISE and settling time."""
     met = {}
     for backend in ("analytic", "mujoco"):
-        env = EllipticCylinderEnv(task=task, backend=backend)
-        m = rollout(env, load_policy(path, task, env.theta_ref)).metrics()
+        m = evaluate("dqn", policy=path, task=task, backend=backend, progress=False)[0]
         settle = "never" if m["settling_time"] is None else f"{m['settling_time']:.2f} s"
         met[backend] = (beats_paper_rl(task, m), f"ISE {m['ise']:.4f}, settling {settle}")
     return met

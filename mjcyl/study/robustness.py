@@ -64,7 +64,6 @@ UNITS = {
 
 def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
-
     from mjcyl.control import NATIVE_ACTION_TYPE, Controller, DPController, make_controller
     from mjcyl.control.dp import cached_solve
     from mjcyl.control.estimator import Estimated, torque_of
