@@ -1,5 +1,6 @@
 """`mjcyl evaluate`: JSON and table output, plots, and clear errors for bad input."""
 
+import functools
 import json
 
 import pytest
@@ -24,7 +25,12 @@ def test_json_and_plots(tmp_path):
 
 @pytest.mark.slow
 def test_dp_table_on_mujoco_with_a_cache(tmp_path, monkeypatch):
+    import mjcyl.control
+    from mjcyl.control.dp import cached_solve
+
     monkeypatch.setenv("MJCYL_CACHE", str(tmp_path))
+    # a coarse table: the command's path to the cache is what is tested here, not the optimum (test_dp.py)
+    monkeypatch.setattr(mjcyl.control, "cached_solve", functools.partial(cached_solve, shape=(201, 101)))
     out = cli("evaluate", "--controller", "dp", "--task", "v2h", "--backend", "mujoco", "--mass", "0.025")
     assert out.returncode == 0, out.stderr
     assert "DP on v2h (mujoco, discrete actions): m 25 g" in out.stdout and "settling_time" in out.stdout
