@@ -25,6 +25,11 @@ markdown_extensions:
   - admonition
   - toc:
       permalink: true
+  - pymdownx.snippets:  # a page includes a file of the repository (--8<-- "path"), so it is the file tested
+      base_path: [.]
+      check_paths: true
+  - pymdownx.highlight
+  - pymdownx.superfences
 not_in_nav: |
   reproduce-quick/report.md
   reproduce-tables/report.md
@@ -33,6 +38,7 @@ nav:
   - Getting started: getting-started.md
   - The environment: environment.md
   - Controllers and evaluation: evaluation.md
+  - Your controller: your-controller.md
   - Controllers' study: controllers.md
   - Baselines table: baselines.md
   - Realism table: realism-table.md

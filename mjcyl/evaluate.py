@@ -4,9 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
+import numpy as np
+
+from mjcyl.control.base import Design
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
+from mjcyl.control.factory import build, native_action_type, resolve
 from mjcyl.control.shipped import ALGORITHMS, policies_folder
+from mjcyl.controller_names import label
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.rollout import Trajectory, rollout
@@ -43,9 +47,11 @@ def evaluate(
     levels: int = 3,
     **env_kwargs,
 ) -> tuple[dict, Trajectory]:
-    """One episode of `controller` ("su" | "dp" | "dqn") in EllipticCylinderEnv(**env_kwargs) (task,
-    backend, plant or any of its values: the env's defaults where not given). action_type defaults to the
-    controller's own (SU: continuous torque, as the paper; DP and DQN: the three discrete actions).
+    """One episode of `controller` (one of ours, "su", "dp", "dqn", "sac", "td3", "ppo", or anyone's,
+    MODULE:FACTORY: mjcyl.control.factory) in EllipticCylinderEnv(**env_kwargs) (task, backend, plant or
+    any of its values: the env's defaults where not given); the controller's design is the env's.
+    action_type defaults to the controller's own (SU: continuous torque, as the paper; DP and DQN: the
+    three discrete actions; anyone's: torques).
     A DQN policy file is read as plain data, or with `trust_policy` unpickled (mjcyl.control.trained).
     The controller acts on what the sensor gives: `sensor_noise` (σθ rad, σω rad/s) and `latency`
     (control steps) as mjcyl.wrappers has them, drawn from `seed`; with `angle_only` the sensor gives θ
@@ -54,12 +60,11 @@ def evaluate(
     acts on the delayed reading carried to now through the plant's map under the torques commanded
     since (a Smith predictor). The DP takes `levels` torque levels (more than 3 play continuous
     torques). The metrics are on the true state."""
-    native = "continuous" if controller == "dp" and levels != 3 else NATIVE_ACTION_TYPE.get(controller, "discrete")
+    factory = resolve(controller, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels)
+    native = "continuous" if controller == "dp" and levels != 3 else native_action_type(controller)
     action_type = action_type or native
     env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
-    policy_controller = make_controller(
-        controller, env, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels
-    )
+    policy_controller = build(factory, Design.of(env))
     sensed = with_sensor(env, sensor_noise, latency)
     estimator = None
     if angle_only:
@@ -88,6 +93,8 @@ def evaluate(
         **({"levels": levels} if controller == "dp" else {}),
         "steps": len(traj.tau),
         "diverged": traj.diverged,
+        "failed": traj.failed,
+        "act_ms": _act_ms(traj),
         **_contact(traj),
         **traj.metrics(),
     }
@@ -125,6 +132,13 @@ def policy_label(path: str) -> str:
     return f"{'robust DQN, ' if file.stem.endswith('-robust') else ''}shipped {file.name}"
 
 
+def _act_ms(traj: Trajectory) -> dict | None:
+    """ms the controller took per step: the median and the most (the control period is 10 ms)."""
+    if not traj.act_seconds.size:
+        return None
+    return {"median": 1e3 * float(np.median(traj.act_seconds)), "max": 1e3 * float(traj.act_seconds.max())}
+
+
 def _contact(traj: Trajectory) -> dict:
     """The first contact that was not rolling ("rolling" if none) and the step it came at."""
     for step, info in enumerate(traj.info, 1):
@@ -138,7 +152,7 @@ def table(result: dict) -> str:
     result = as_printed(result)
     played = f" ({policy_label(result['policy'])})" if result.get("policy") else ""
     head = (
-        f"{result['controller'].upper()}{played} on {result['task']} ({result['backend']}, "
+        f"{label(result['controller'])}{played} on {result['task']} ({result['backend']}, "
         f"{result['action_type']} actions): "
         f"m {1e3 * result['mass']:g} g, a {1e3 * result['a']:g} mm, b {1e3 * result['b']:g} mm, "
         f"tau_max {result['tau_max']:g} N m, theta {result['theta0']:.4f} -> {result['theta_ref']:.4f} rad, "
@@ -162,6 +176,11 @@ def table(result: dict) -> str:
         lines.append(f"  {name:<14} {text:>10} {unit}")
     if result["diverged"]:
         lines.append("  the episode diverged (non-finite state or |omega| > 1000 rad/s)")
+    if result.get("failed"):
+        lines.append(f"  the controller failed {result['failed']}: the episode ended there")
+    if result.get("act_ms"):
+        ms = result["act_ms"]
+        lines.append(f"  the controller took {ms['median']:.3g} ms a step (median; at most {ms['max']:.3g} ms)")
     return "\n".join(lines)
 
 
@@ -199,13 +218,13 @@ def comparison(rows: list[tuple[str, dict]]) -> str:
         ("error_band", "band [rad]", "{:.4f}"),
         ("torque_variation", "variation/τmax", "{:.0f}"),
     )
-    width = max(len(label) for label, _ in rows) + 2
+    width = max(len(name) for name, _ in rows) + 2
     lines = [" " * width + "".join(f"{head:>16}" for _, head, _ in columns)]
-    for label, metrics in rows:
+    for name, metrics in rows:
         metrics = as_printed(metrics) if "steps" in metrics else metrics  # an episode's, not the paper's
         cells = []
         for key, _, fmt in columns:
             value = metrics.get(key)
             cells.append(fmt.format(value) if value is not None else ("never" if key == "settling_time" else "–"))
-        lines.append(f"{label:<{width}}" + "".join(f"{cell:>16}" for cell in cells))
+        lines.append(f"{name:<{width}}" + "".join(f"{cell:>16}" for cell in cells))
     return "\n".join(lines)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from typing import cast
-
 import gymnasium as gym
 import numpy as np
 
-from mjcyl.control.base import Controller
+from mjcyl.control.base import Controller, Reading
+from mjcyl.control.guard import STEP_BUDGET, ControllerFailure, checked_action, timed_calls
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.timing import CONTROL_DT
 from mjcyl.trajectory import Trajectory
@@ -16,42 +15,55 @@ from mjcyl.wrappers import measured
 __all__ = ["Trajectory", "rollout"]
 
 
-def rollout(env: gym.Env, controller: Controller, seed: int | None = 0) -> Trajectory:
-    """One whole episode (env.episode_steps steps, or until it diverges or its contact breaks) from the
-    env's start state.
+def rollout(env: gym.Env, controller: Controller, seed: int | None = 0, budget: float = STEP_BUDGET) -> Trajectory:
+    """One whole episode (env.episode_steps steps, or until it diverges, its contact breaks or the
+    controller fails) from the env's start state.
     The controller acts on what the sensor measured (`mjcyl.wrappers`: noise, latency; the true
-    state where the env has no sensor wrapper); the trajectory is the true one."""
+    state where the env has no sensor wrapper); the trajectory is the true one. A controller that
+    raises, returns an action that is no action of the env's or takes over `budget` seconds for a step
+    (mjcyl.control.guard) ends the episode there, with the reason in the trajectory's `failed`."""
     base = env.unwrapped
     if not isinstance(base, EllipticCylinderEnv):
         raise TypeError(f"rollout plays an EllipticCylinderEnv (wrapped or not), got {type(base).__name__}")
     if controller.action_type != base.action_type:
         raise ValueError(f"controller gives {controller.action_type} actions but the env takes {base.action_type} ones")
     _, info = env.reset(seed=seed)
-    controller.reset()
-    theta, omega, tau, infos = [info["theta"]], [info["omega"]], [], []
+    theta, omega = [info["theta"]], [info["omega"]]
+    tau: list[float] = []
+    infos: list[dict] = []
+    seconds: list[float] = []
     x, z = [info["x"]], [info["z"]]
-    ended = False
-    while not ended:
-        theta_read, omega_read = measured(info)
-        if omega_read is None and not getattr(controller, "estimates", False):
-            raise ValueError(
-                "the sensor gives no angular speed (AngleOnly): the controllers need an estimator of it "
-                "(mjcyl.control.estimator.Estimated)"
-            )
-        # None only for a controller that estimates the speed (checked above)
-        action: float | int | np.ndarray = controller(theta_read, cast(float, omega_read))
-        if base.action_type == "continuous":  # the controller's SI torque (or field angle) in the env's units
-            action = np.array([action / base.action_scale], dtype=np.float32)
-        _, _, terminated, truncated, info = env.step(action)
-        ended = terminated or truncated
-        tau.append(info["tau"])
-        infos.append(info)
-        if info["diverged"]:
-            break
-        theta.append(info["theta"])
-        omega.append(info["omega"])
-        x.append(info["x"])
-        z.append(info["z"])
+    torque = base.plant.actuation == "torque"
+    failed = None
+    with timed_calls(budget) as call:
+        try:
+            call(controller.reset)
+        except ControllerFailure as failure:
+            failed = f"at its reset: {failure}"
+        ended = failed is not None
+        while not ended:
+            theta_read, omega_read = measured(info)
+            speed = None if omega_read is None else float(omega_read)
+            now = Reading(float(theta_read), speed, CONTROL_DT * len(tau), base.theta_ref)
+            try:
+                chosen, spent = call(controller.act, now)
+                action: float | int | np.ndarray = checked_action(chosen, base.action_type, base.tau_max, torque)
+            except ControllerFailure as failure:
+                failed = f"at step {len(tau)} (t = {now.t:.2f} s): {failure}"
+                break
+            seconds.append(spent)
+            if base.action_type == "continuous":  # the controller's SI torque (or field angle) in the env's units
+                action = np.array([action / base.action_scale], dtype=np.float32)
+            _, _, terminated, truncated, info = env.step(action)
+            ended = terminated or truncated
+            tau.append(info["tau"])
+            infos.append(info)
+            if info["diverged"]:
+                break
+            theta.append(info["theta"])
+            omega.append(info["omega"])
+            x.append(info["x"])
+            z.append(info["z"])
     n = len(theta)
     return Trajectory(
         t=CONTROL_DT * np.arange(n),
@@ -67,4 +79,6 @@ def rollout(env: gym.Env, controller: Controller, seed: int | None = 0) -> Traje
         info=infos,
         broke=base.broken,
         episode_steps=base.episode_steps,
+        failed=failed,
+        act_seconds=np.array(seconds),
     )

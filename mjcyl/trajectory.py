@@ -28,14 +28,16 @@ class Trajectory:
     info: list[dict] = field(default_factory=list, repr=False)
     broke: str | None = None  # how the contact broke where it ended the episode: "slipping" | "airborne"
     episode_steps: int | None = None  # the steps of a whole episode: fewer were cut short
+    failed: str | None = None  # why the controller failed, where that ended the episode (mjcyl.control.guard)
+    act_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # s: the controller's, per step
 
     def metrics(self) -> dict:
-        """The paper's metrics; an episode cut short (the contact broke, or it diverged) is charged
-        (mjcyl.metrics) and never counts as settled."""
+        """The paper's metrics; an episode cut short (the contact broke, it diverged, or the controller
+        failed) is charged (mjcyl.metrics) and never counts as settled."""
         metrics = episode_metrics(
             self.theta, self.tau, self.theta_ref, self.theta0, CONTROL_DT, self.tau_max, self.episode_steps
         )
-        if self.broke or self.diverged:
+        if self.broke or self.diverged or self.failed:
             metrics["settling_time"] = None
         return metrics
 

@@ -14,6 +14,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import mjcyl
 from analytic import Plant
+from mjcyl.control.base import Controller, Reading
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.vec_env import AnalyticVectorEnv, Starts
 
@@ -210,13 +211,10 @@ def test_a_cut_episodes_metrics_are_charged_below_standing_still():
     for the whole episode, by hand: n + 1 samples of e0² Δt, and it never settled."""
     from mjcyl.rollout import rollout
 
-    class Push:
+    class Push(Controller):
         action_type = "discrete"
 
-        def reset(self) -> None:
-            pass
-
-        def __call__(self, theta: float, omega: float) -> int:
+        def act(self, reading: Reading) -> int:
             return 2
 
     env = EllipticCylinderEnv(task="v2v")

@@ -82,7 +82,7 @@ def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
     assert aware.q.shape == (3, *SMALL, dp.LAG_NODES)
     controller = dp.DPController(aware, env.plant)
     traj = rollout(env, controller)
-    assert controller.act == pytest.approx(traj.info[-1]["tau_applied"], abs=1e-15)
+    assert controller.applied == pytest.approx(traj.info[-1]["tau_applied"], abs=1e-15)
     blind_plant = env.plant.replace(actuator_lag=0.0)
     blind = dp.solve(
         blind_plant, env.theta_ref, dp.default_grid(blind_plant, env.theta0, env.theta_ref, SMALL), progress=False

@@ -17,6 +17,7 @@ import mjcyl  # noqa: F401  (chooses the GL backend)
 from analytic import EllipticCylinder
 from mjcyl import gl, plots
 from mjcyl.control import SwingUpLQR
+from mjcyl.control.base import Controller, Reading
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.render import Renderer, render_video
 from mjcyl.rollout import rollout
@@ -118,13 +119,10 @@ def test_slow_motion_replays_the_manoeuvre_marked_as_such(tmp_path):
         render_video(traj, env.cylinder, env.tau_max, tmp_path / "t.mp4", slow_motion=2.0)
 
 
-class FullTorque:
+class FullTorque(Controller):
     action_type = "discrete"
 
-    def reset(self) -> None:
-        pass
-
-    def __call__(self, theta: float, omega: float) -> int:
+    def act(self, reading: Reading) -> int:
         return 2
 
 

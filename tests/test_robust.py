@@ -8,6 +8,7 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
+from mjcyl.control.base import Reading
 from mjcyl.control.trained import DQNController, load_policy
 from mjcyl.training import train
 from mjcyl.training.config import ROBUST, get_config
@@ -40,7 +41,8 @@ def test_a_robust_policy_is_read_as_plain_data_and_plays_its_last_action(tmp_pat
     trusted = DQNController(DQN.load(tmp_path / "best.zip", device="cpu"), np.pi / 2)
     rng = np.random.default_rng(0)
     for theta, omega in rng.normal(size=(50, 2)):
-        assert plain(theta, omega) == trusted(theta, omega)  # each follows its own last action
+        now = Reading(theta, omega, 0.0, np.pi / 2)
+        assert plain.act(now) == trusted.act(now)  # each follows its own last action
     obs = torch.tensor([[0.3, 0.1, np.pi / 2, 1.0]])
     assert torch.equal(plain.model.q_net(obs), trusted.model.q_net(obs))
 

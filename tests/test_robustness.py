@@ -77,7 +77,17 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
     assert (summary["controller"], summary["task"], summary["backend"]) == ("su", "v2h", "analytic")
     assert [row["value"] for row in summary["sweeps"]] == [0, 1, 2, 3]
     for row in summary["sweeps"]:
-        assert set(row) == {"axis", "value", "success", "ise", "settling_time", "torque_variation", "oracle_ise"}
+        assert set(row) == {
+            "axis",
+            "value",
+            "success",
+            "ise",
+            "settling_time",
+            "torque_variation",
+            "oracle_ise",
+            "failed",
+        }
+        assert row["failed"] is None
         assert row["oracle_ise"] < row["ise"] and row["torque_variation"] > 0
     lab = summary["lab_set"]
     assert lab["n"] == 1 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0

@@ -116,6 +116,9 @@ def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):
     assert counts == {"run": 2, "skipped": 0, "failed": []}
     for cell in cells:
         here, there = (load_cell(cell_path(tmp_path / d, cell))["evaluations"] for d in ("local", "ray"))
+        for evaluations in (here, there):  # the ms a step took are the machine's, not the controller's numbers
+            for backend in evaluations.values():
+                del backend["act_ms"]
         assert here == there  # the same deterministic controller, the same numbers
 
 

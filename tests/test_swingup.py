@@ -5,6 +5,7 @@ import math
 import pytest
 
 from mjcyl.control import Quantized, SwingUpLQR
+from mjcyl.control.base import Reading
 from mjcyl.control.swingup import _next_upright
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
@@ -36,7 +37,9 @@ def test_lqr_takes_over_only_inside_its_region():
     su = SwingUpLQR(env.plant, env.theta_ref)
     assert su.blend(env.theta_ref, 0.0) == 1.0
     assert su.blend(env.theta0, 0.0) == 0.0
-    assert su(env.theta_ref, 0.0) == pytest.approx(0.0, abs=1e-15)  # at rest on target: nothing to do
+    assert su.act(Reading(env.theta_ref, 0.0, 0.0, env.theta_ref)) == pytest.approx(
+        0.0, abs=1e-15
+    )  # at rest on target: nothing to do
 
 
 def test_waypoints_are_the_uprights_ahead():

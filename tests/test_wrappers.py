@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from analytic import Plant
+from mjcyl.control.base import Controller
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.wrappers import AngleOnly, Latency, RandomPlant, SensorNoise
 
@@ -106,7 +107,7 @@ def test_random_plant_draws_from_the_seeded_generator_within_the_ranges():
         RandomPlant(env, {"damping": (0, 1)})
 
 
-class Recorder:
+class Recorder(Controller):
     """A controller that records what it was given and plays a fixed sequence."""
 
     action_type = "discrete"
@@ -117,8 +118,8 @@ class Recorder:
     def reset(self):
         self.seen.clear()
 
-    def __call__(self, theta, omega):
-        self.seen.append((theta, omega))
+    def act(self, reading):
+        self.seen.append((reading.theta, reading.omega))
         return int(self.actions[len(self.seen) - 1])
 
 
@@ -139,8 +140,14 @@ def test_controllers_act_on_what_the_sensor_gives(steps):
     np.testing.assert_array_equal(np.array(plain.seen), true)  # no sensor wrapper: the true state, float64
 
 
-def test_an_angle_only_sensor_needs_an_estimator():
+def test_an_angle_only_sensor_gives_no_speed_and_ours_say_they_need_an_estimator():
+    from mjcyl.control import make_controller
     from mjcyl.rollout import rollout
 
-    with pytest.raises(ValueError, match="need an estimator"):
-        rollout(AngleOnly(EllipticCylinderEnv(task="h2v", backend="analytic")), Recorder([1] * 2048))
+    env = AngleOnly(EllipticCylinderEnv(task="h2v", backend="analytic"))
+    recorder = Recorder([1] * 2048)
+    assert rollout(env, recorder).failed is None
+    assert len(recorder.seen) == 2048 and all(omega is None for _, omega in recorder.seen)
+    traj = rollout(env, make_controller("su", env))  # SU, quantized: it needs θ̇
+    assert traj.failed is not None and traj.failed.startswith("at step 0") and "estimator" in traj.failed
+    assert len(traj.tau) == 0 and traj.metrics()["settling_time"] is None

@@ -12,14 +12,15 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from mjcyl import plots
+    from mjcyl.controller_names import file_stem, label
     from mjcyl.evaluate import as_printed, table
 
     if args.plot:
         folder(args, args.plot)
     result, traj = episode(args)
     if args.plot:
-        title = f"{args.controller.upper()} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
-        stem = f"{args.task}-{args.controller}-{args.backend}"
+        title = f"{label(args.controller)} {args.task} ({args.backend}), ISE {result['ise']:.3f}"
+        stem = f"{args.task}-{file_stem(args.controller)}-{args.backend}"
         result["plots"] = [
             str(plots.response(traj, Path(args.plot) / f"{stem}-response.png", title)),
             str(plots.phase(traj, Path(args.plot) / f"{stem}-phase.png", title)),
@@ -30,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
         print(table(result))
         for path in result.get("plots", []):
             print(f"wrote {path}")
-    return 0
+    return 1 if result.get("failed") else 0  # the controller failed: the episode was cut there
 
 
 def add(sub: argparse._SubParsersAction) -> None:

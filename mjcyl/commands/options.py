@@ -67,12 +67,24 @@ def controller_help(levels: bool) -> str:
         "dqn: a trained DQN policy (the one shipped for the task, or --policy); sac, td3, ppo: a trained "
         "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); su: the paper's "
         "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, "
-        f"the least ISE any controller can reach with {torques}; solved once per cylinder and task, then cached"
+        f"the least ISE any controller can reach with {torques}; solved once per cylinder and task, then cached; "
+        "or yours: MODULE:FACTORY (a module on the path or a .py file, and a function in it that takes the "
+        "design and returns an mjcyl.control.Controller; it is imported, and so runs: docs/controllers.md)"
     )
 
 
 CONTROLLER_HELP = controller_help(levels=True)
-CONTROLLER_CHOICES = ["dqn", "sac", "td3", "ppo", "su", "dp"]
+
+
+def controller_spec(text: str) -> str:
+    """--controller's type: one of ours, or MODULE:FACTORY (imported when the command runs)."""
+    from mjcyl.controller_names import OURS, is_valid
+
+    if is_valid(text):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r}: give one of {', '.join(OURS)}, or MODULE:FACTORY")
+
+
 CREATES = "missing folders are created"
 # the backend each command defaults to, and why: said in each --backend help, since they differ
 PLAYING_BACKEND = (
@@ -146,7 +158,7 @@ def add_episode_options(parser: argparse.ArgumentParser) -> None:
     from mjcyl.tasks import TASKS
 
     tasks = ", ".join(f"{name} {spec.theta0:.3g} -> {spec.theta_ref:.3g} rad" for name, spec in sorted(TASKS.items()))
-    parser.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=CONTROLLER_HELP)
+    parser.add_argument("--controller", required=True, type=controller_spec, metavar="NAME", help=CONTROLLER_HELP)
     parser.add_argument(
         "--policy",
         metavar="ZIP",

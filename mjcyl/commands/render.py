@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {video['path']}: {video['seconds']:.2f} s, {video['frames']} frames at {video['fps']:g} fps, "
         f"{video['width']} x {video['height']}, rendered at {video['render_fps']:.0f} frames/s"
     )
-    return 0
+    return 1 if result.get("failed") else 0  # the controller failed: the episode was cut there
 
 
 def add(sub: argparse._SubParsersAction) -> None:

@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from mjcyl.commands.options import (
-    CONTROLLER_CHOICES,
     CREATES,
     STUDY_BACKEND,
     add_executor_options,
     controller_help,
+    controller_spec,
     folder,
 )
 
@@ -19,6 +19,7 @@ from mjcyl.commands.options import (
 def run(args: argparse.Namespace) -> int:
     import json
 
+    from mjcyl.controller_names import file_stem
     from mjcyl.files import write_atomic
     from mjcyl.study.robustness import SWEEPS, robustness, table
 
@@ -37,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.json,
     )
-    name = f"{args.controller}-{args.task}-{args.backend}{'-' + Path(str(args.policy)).stem if args.policy else ''}"
+    played = f"-{Path(str(args.policy)).stem}" if args.policy else ""
+    name = f"{file_stem(args.controller)}-{args.task}-{args.backend}{played}"
     path = write_atomic(out / f"{name}.json", lambda f: f.write(json.dumps(summary, indent=1).encode()))
     print(json.dumps(summary) if args.json else table(summary))
     print(f"wrote {path.resolve()}", file=sys.stderr)
@@ -57,7 +59,9 @@ def add(sub: argparse._SubParsersAction) -> None:
         "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
         "a rerun skips them.",
     )
-    rb.add_argument("--controller", required=True, choices=CONTROLLER_CHOICES, help=controller_help(levels=False))
+    rb.add_argument(
+        "--controller", required=True, type=controller_spec, metavar="NAME", help=controller_help(levels=False)
+    )
     rb.add_argument(
         "--policy",
         metavar="ZIP",

@@ -42,6 +42,7 @@ import numpy as np
 import scipy.sparse
 
 from analytic import Plant
+from mjcyl.control.base import Controller, Reading
 from mjcyl.files import cache_dir, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -232,7 +233,7 @@ def solve(
     return DPSolution(q, grid, float(theta_ref), horizon, changed, time.perf_counter() - start, torques)
 
 
-class DPController:
+class DPController(Controller):
     """Plays argmin_a Q_a(θ, ω[, q]), Q interpolated (the state is clamped into the grid): the env's
     discrete action, or with `continuous` (needed for more than three levels) that level's torque
     [N m] at the plant's τ_max. With lag it follows the actuator's torque q from its own commands, as
@@ -254,12 +255,15 @@ class DPController:
         self.reset()
 
     def reset(self) -> None:
-        self.act = 0.0
+        self.applied = 0.0  # the actuator's torque, followed from the commands (lag only)
 
-    def __call__(self, theta: float, omega: float) -> int | float:
-        action = int(np.argmin(_interpolate(self.solution.q, self.solution.grid, theta, omega, self.act)))
+    def act(self, reading: Reading) -> int | float:
+        if reading.omega is None:
+            raise ValueError("the DP needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
+        q = _interpolate(self.solution.q, self.solution.grid, reading.theta, reading.omega, self.applied)
+        action = int(np.argmin(q))
         u = self.solution.levels[action] * self.tau_max
-        self.act = u + (self.act - u) * self.decay
+        self.applied = u + (self.applied - u) * self.decay
         return u if self.action_type == "continuous" else action
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from analytic import Plant
 from analytic.cylinder import ArrayLike
+from mjcyl.control.base import Controller, Reading, with_state
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT
 
 SIGMA_TORQUE = 2e-4  # N m: the unmodelled torque per step the filter allows for (a fifth of τ_max)
@@ -75,7 +76,7 @@ class KalmanEstimator:
         return np.array([theta, omega])
 
 
-class Estimated:
+class Estimated(Controller):
     """A controller fed the state now, estimated from what the sensor gives: it takes the sensor's
     (θ, θ̇ or None), `latency` control steps old, and acts on (θ̂, θ̂̇) of this step.
 
@@ -86,9 +87,14 @@ class Estimated:
 
     `torque_of(action, θ)` is the torque an action commands [N m]."""
 
-    estimates = True  # the rollout may hand it no θ̇
-
-    def __init__(self, controller, torque_of, plant: Plant, estimator: KalmanEstimator | None = None, latency: int = 0):
+    def __init__(
+        self,
+        controller: Controller,
+        torque_of,
+        plant: Plant,
+        estimator: KalmanEstimator | None = None,
+        latency: int = 0,
+    ):
         if not (isinstance(latency, int) and latency >= 0):
             raise ValueError(f"latency must be an int >= 0 control steps, got {latency!r}")
         self.controller, self.torque_of, self.estimator, self.latency = controller, torque_of, estimator, latency
@@ -104,7 +110,8 @@ class Estimated:
         self.pending: list[float] = []  # the torques commanded since the measured state, oldest first
         self.steps = 0
 
-    def __call__(self, theta: float, omega: float | None):
+    def act(self, reading: Reading):
+        theta, omega = reading.theta, reading.omega
         state: tuple[ArrayLike, ArrayLike | None] = (theta, omega)
         if self.estimator is not None:
             if self.steps == 0 or self.steps >= self.latency:  # a new measurement time, not the held first reading
@@ -117,7 +124,8 @@ class Estimated:
             assert rate is not None  # θ̇ is measured or estimated: evaluate() gives an angle-only sensor an estimator
             theta_p, omega_p, _, _ = self.plant.advance(angle, rate, 0.0, (tau,), None, CONTROL_DT, ANALYTIC_SUBSTEPS)
             state = (theta_p, omega_p)
-        action = self.controller(*state)
+        angle, rate = state
+        action = self.controller.act(with_state(reading, float(angle), None if rate is None else float(rate)))
         tau = self.torque_of(action, state[0])
         if len(self.pending) == self.latency:  # the oldest command moves the filter's state one step on
             if self.estimator is not None:

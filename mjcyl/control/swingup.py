@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from analytic import Plant
+from mjcyl.control.base import Controller, Reading
 from mjcyl.control.lqr import linearize, lqr
 
 K_E = 0.8  # N m / J: swing-up gain, the paper's, the same for every task and cylinder
@@ -48,7 +49,7 @@ BLEND_IN = 0.5  # α = 1 where xᵀSx ≤ BLEND_IN · c_roa, ramping to 0 at c_r
 ROA_HORIZON = 3.0  # s: a state counts as caught if the saturated LQR brings it to the target in this time
 
 
-class SwingUpLQR:
+class SwingUpLQR(Controller):
     """The SU controller for one plant and target; returns a torque [N m], or with a field the
     field's angle ψ [rad] that gives it (the env's continuous action), unless `field_angle` is False
     (to be quantized into the three discrete field actions).
@@ -78,15 +79,18 @@ class SwingUpLQR:
         self.reset()
 
     def reset(self) -> None:
-        self.act = 0.0  # the actuator's torque, followed from the commands (lag only): off at the start
+        self.applied = 0.0  # the actuator's torque, followed from the commands (lag only): off at the start
 
-    def __call__(self, theta: float, omega: float) -> float:
+    def act(self, reading: Reading) -> float:
+        theta, omega = reading.theta, reading.omega
+        if omega is None:
+            raise ValueError("SU needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
         alpha = self.blend(theta, omega)
         tau_lqr = self.lqr_torque(theta, omega) if alpha > 0 else 0.0
         tau_su = self.swing_up_torque(theta, omega) if alpha < 1 else 0.0
         tau = alpha * tau_lqr + (1.0 - alpha) * tau_su
         if self.decay:
-            self.act = tau + (self.act - tau) * self.decay
+            self.applied = tau + (self.applied - tau) * self.decay
         if self.field_angle:  # the full field at the angle that gives τ now
             psi = theta + self.plant.magnet_angle + math.asin(max(-1.0, min(1.0, tau / self.tau_max)))
             return math.remainder(psi, 2 * math.pi)
@@ -123,7 +127,7 @@ class SwingUpLQR:
     def _x(self, theta: float, omega: float) -> np.ndarray:
         if self.S.shape[0] == 2:
             return np.array([theta - self.theta_ref, omega])
-        return np.array([theta - self.theta_ref, omega, self.act - self.tau_eq])
+        return np.array([theta - self.theta_ref, omega, self.applied - self.tau_eq])
 
     def blend(self, theta: float, omega: float) -> float:
         """α: 1 well inside the LQR's region of attraction, 0 outside it, a smoothstep between."""

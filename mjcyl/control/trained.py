@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
+from mjcyl.control.base import Controller, Reading
 from mjcyl.control.dp import ACTIONS
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy, read_spec
 from mjcyl.control.shipped import ALGORITHMS
@@ -33,7 +34,7 @@ INFERENCE_ONLY: dict[str, object] = {
 }
 
 
-class _Trained:
+class _Trained(Controller):
     """What both trained controllers share: the model and its `mjcyl` record, and the observation
     (θ, ω, θ_ref), or for a network trained with the previous action as an input (a 4-entry
     observation) (θ, ω, θ_ref, the torque of its own last action in τ_max, 0 at the start), which
@@ -57,9 +58,13 @@ class _Trained:
     def reset(self) -> None:
         self.last = 0.0
 
-    def _act(self, theta: float, omega: float):
+    def _act(self, reading: Reading):
         """The policy's action for the reading (θ, ω), and the network's next last-action input."""
-        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        if reading.omega is None:
+            raise ValueError(
+                "a policy needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)"
+            )
+        row = [reading.theta, reading.omega, self.theta_ref] + ([self.last] if self.previous_action else [])
         return policy_actions(self.model, np.array([row], dtype=np.float32))[0]
 
 
@@ -71,8 +76,8 @@ class DQNController(_Trained):
     def __init__(self, model, theta_ref: float, path: Path | None = None) -> None:
         super().__init__(model, model.q_net, theta_ref, path)
 
-    def __call__(self, theta: float, omega: float) -> int:
-        action = int(self._act(theta, omega))
+    def act(self, reading: Reading) -> int:
+        action = int(self._act(reading))
         self.last = float(action - 1)
         return action
 
@@ -90,8 +95,8 @@ class ActorController(_Trained):
         super().__init__(model, model.policy, theta_ref, path)
         self.tau_max = float(tau_max)
 
-    def __call__(self, theta: float, omega: float) -> float:
-        self.last = float(self._act(theta, omega))
+    def act(self, reading: Reading) -> float:
+        self.last = float(self._act(reading))
         return self.last * self.tau_max
 
 

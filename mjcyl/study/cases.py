@@ -9,6 +9,7 @@ import json
 from dataclasses import dataclass
 
 from analytic import Plant
+from mjcyl.controller_names import file_stem
 from mjcyl.lab import NOMINAL
 
 ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: mjcyl.study.robustness says what it costs
@@ -16,8 +17,9 @@ ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: mjcyl.stud
 
 @dataclass(frozen=True)
 class Case:
-    """One episode: `controller` ("su" | "dp" | "dqn", or "oracle") on `task` and `backend`, the true
-    plant NOMINAL with `plant` (name, value) pairs replaced, the sensor's noise and latency. A DQN
+    """One episode: `controller` (one of ours, "su", "dp", "dqn", ..., or "oracle", or anyone's as
+    MODULE:FACTORY with `source_sha256` its file's digest) on `task` and `backend`, the true plant
+    NOMINAL with `plant` (name, value) pairs replaced, the sensor's noise and latency. A trained one
     plays `policy` (a file; None: the shipped one) and its sha256; `predict` carries a late reading
     to now through the nominal model (a Smith predictor)."""
 
@@ -32,13 +34,16 @@ class Case:
     policy_sha256: str | None = None
     predict: bool = False
     seed: int = 0
+    source_sha256: str | None = None
 
     @property
     def key(self) -> str:
         """File-name safe and unique per case: the controller, task and backend, then a digest."""
         what = dataclasses.asdict(self) | ({"grid": ORACLE_GRID} if self.controller == "oracle" else {})
+        if what["source_sha256"] is None:  # ours: the keys they had before anyone's could be played
+            del what["source_sha256"]
         digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
-        return f"{self.controller}-{self.task}-{self.backend}-{digest}"
+        return f"{file_stem(self.controller)}-{self.task}-{self.backend}-{digest}"
 
     @property
     def cost(self) -> float:

@@ -31,13 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mjcyl.controller_names import OURS, absolute, is_import_path, is_valid, label, source_sha256
 from mjcyl.lab import LAB, NOMINAL, SUCCESS_BY, LabSet
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.study.cases import ORACLE_GRID, Case
 from mjcyl.tasks import TASKS
 
 SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the lab's ratio, 0.05 rad/s at 2 mrad
-CONTROLLERS = ("su", "dp", "dqn", "sac", "td3", "ppo")
 
 # One axis at a time, the others nominal, perfect sensing but on the sensor axes.
 SWEEPS: dict[str, tuple[float, ...]] = {
@@ -64,9 +64,10 @@ UNITS = {
 
 def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
-    from mjcyl.control import NATIVE_ACTION_TYPE, Controller, DPController, make_controller
+    from mjcyl.control import Controller, Design, DPController
     from mjcyl.control.dp import cached_solve
     from mjcyl.control.estimator import Estimated, torque_of
+    from mjcyl.control.factory import build, native_action_type, resolve
     from mjcyl.control.shipped import ALGORITHMS
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
@@ -84,9 +85,9 @@ def run_case(case: Case) -> dict:
         controller = DPController(solution, plant)
         traj = rollout(env, controller)
     else:
-        action_type = NATIVE_ACTION_TYPE.get(case.controller, "discrete")
-        design = EllipticCylinderEnv(task=case.task, backend="analytic", plant=NOMINAL, action_type=action_type)
-        controller = make_controller(case.controller, design, policy=case.policy, progress=False)
+        action_type = native_action_type(case.controller)
+        factory = resolve(case.controller, policy=case.policy, progress=False)
+        controller = build(factory, Design(TASKS[case.task], NOMINAL, action_type))
         if case.predict and case.latency:
             controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
         env = EllipticCylinderEnv(
@@ -107,6 +108,7 @@ def run_case(case: Case) -> dict:
         "steps": len(traj.tau),
         "broke": traj.broke,
         "diverged": traj.diverged,
+        "failed": traj.failed,
         "trajectories": {},
     }
 
@@ -164,8 +166,8 @@ def robustness(
     from mjcyl.study.cells import load_cell
     from mjcyl.study.executors import run_cells
 
-    if controller not in CONTROLLERS:
-        raise ValueError(f"unknown controller {controller!r}; valid: {list(CONTROLLERS)}")
+    if not is_valid(controller):
+        raise ValueError(f"unknown controller {controller!r}; valid: {list(OURS)}, or MODULE:FACTORY")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
     from mjcyl.control.shipped import ALGORITHMS, CONTINUOUS, shipped_policy
@@ -179,9 +181,16 @@ def robustness(
     if policy is not None and not Path(policy).is_file():
         raise FileNotFoundError(f"policy file {str(policy)!r} not found")
     sweeps = SWEEPS if sweeps is None else sweeps
+    if is_import_path(controller):  # found now, not in each worker; by its absolute path, for them
+        from mjcyl.control import Design
+        from mjcyl.control.factory import build, load_factory, native_action_type
+
+        controller = absolute(controller)
+        build(load_factory(controller), Design(TASKS[task], NOMINAL, native_action_type(controller)))
     common: dict[str, str | bool | None] = {
         "policy": None if policy is None else str(policy),
         "policy_sha256": policy_digest(policy),
+        "source_sha256": source_sha256(controller),
     }
     common["predict"] = predict
     points = [
@@ -210,6 +219,7 @@ def robustness(
             "ise": r["ise"],
             "settling_time": r["settling_time"],
             "torque_variation": r.get("torque_variation"),  # None in cases stored before it was measured
+            "failed": r.get("failed"),  # why the controller failed the episode, where it did
             "oracle_ise": oracle["ise"],
         }
 
@@ -297,7 +307,7 @@ def _describe(labels: dict[str, str]) -> Callable[[Case], str]:
 
 def table(summary: dict) -> str:
     """The summary as a readable table."""
-    name = summary["controller"].upper() + (f" ({summary['policy']})" if summary.get("policy") else "")
+    name = label(summary["controller"]) + (f" ({summary['policy']})" if summary.get("policy") else "")
     lines = [
         f"{name} designed for the nominal cylinder, on {summary['task']} ({summary['backend']})"
         + (", late readings carried to now by the nominal model" if summary.get("predict") else ""),
