@@ -33,6 +33,8 @@ markdown_extensions:
 not_in_nav: |
   reproduce-quick/report.md
   reproduce-tables/report.md
+exclude_docs: |
+  recipe-check/
 nav:
   - Home: index.md
   - Getting started: getting-started.md

@@ -1,13 +1,14 @@
 """Train every recipe of docs/recipes.md as `mjcyl train --task T --algo A` does, and check its goals.
 
-    python scripts/recipe_check.py [--seed 0] [--algos dqn td3 sac] [--out runs/recipe-check]
+    python scripts/recipe_check.py --algos td3 > docs/recipe-check/td3.md   # [--seed 0] [--out runs/recipe-check]
 
 Per (task, algorithm) with a recipe: the config `mjcyl train` picks (mjcyl.training.recipes), trained
 from scratch with its own budget and stopping rule on the analytic backend, then its best.zip
 played on both backends. The goals: a DQN beats the paper's DQN (mjcyl.paper.beats_paper_rl); a
-continuous policy meets the five of scripts/smooth_goals.py. Prints docs/recipe-check.md, its
-table with the command that regenerates it; a run folder already there (named by task, config and
-seed) is read, not trained again.
+continuous policy meets the five of scripts/smooth_goals.py. Prints the table of the algorithms asked
+for, after the command that wrote it: docs/recipe-check.md includes one per algorithm
+(docs/recipe-check/A.md). A run folder already there (named by task, config and seed) is read, not
+trained again.
 """
 
 from __future__ import annotations
@@ -24,16 +25,6 @@ from mjcyl.paper import beats_paper_rl
 from mjcyl.tasks import TASKS
 from mjcyl.training import train
 from mjcyl.training.recipes import RECIPES, config_for
-
-HEADER = """# The recipes, trained again
-
-Each recipe of [recipes.md](recipes.md) trained once more from scratch, as `mjcyl train --task T
---algo A --seed 0` does, then its best.zip played on both backends. A DQN's goal is to beat the
-paper's DQN; a continuous policy's are the five of `scripts/smooth_goals.py` (ISE within 1.05 × the
-21-level DP's, a hold within 2 mrad, settling no later than the paper's RL, a tenth of the DQN's
-torque variation, and a hold one step late). Written by `python scripts/recipe_check.py >
-docs/recipe-check.md`.
-"""
 
 
 def dqn_goals(path: Path, task: str) -> dict[str, tuple[bool, str]]:
@@ -80,7 +71,6 @@ def main(argv: list[str] | None = None) -> None:
             rows.append((task, algo, config.name, summary, met))
             print(f"{task} {algo}: {met}", file=sys.stderr, flush=True)
     command = " ".join(["python", "scripts/recipe_check.py", *(argv if argv is not None else sys.argv[1:])])
-    print(HEADER)
     print(f"`{command}` (seed {args.seed}, trained on the analytic backend, played on both):\n")
     print("| task | --algo | config | env steps | analytic | MuJoCo | goals met |")
     print("|---|---|---|---|---|---|---|")
