@@ -274,8 +274,9 @@ TD3_ES = TD3_SWING.replace(
     es_sigma=0.003,  # chosen: a twentieth of the layers' initial weights (1/sqrt(256))
     es_learning_rate=3e-3,  # measured: h2v from 0.99 to 0.88 (lag 0) in 70 generations; 1e-3 took 200
     es_horizon=2.0,  # chosen: 1.36 s on h2v, 2.92 s on h2h: the swing-up and as long again of the hold
-    es_hold_weight=1.0,  # measured: with 1 and 5 alike, band 0.1-0.2 mrad (h2v); 0 (the ISE alone) 5.9 mrad
-    es_generations=300,  # chosen: 4 (h2v) to 5.5 min (h2h) of ES, two trainings side by side
+    # measured: 1 and 5 held h2v within 0.1-0.2 mrad (0, the ISE alone: 5.9 mrad) until issue 28's contact rule
+    es_hold_weight=30.0,  # changed TD3's part; then 1 held seed 0 4.4 mrad off, 30 within 0.2 (docs/training.md)
+    es_generations=450,  # measured: with 30, h2v's ISE still fell at 300 (1.051 x DP-21, the goal 1.05 x)
     es_eval_every=5,  # chosen: an evaluation (0.3 s with the one a step late) every ~8 s of ES
 )
 

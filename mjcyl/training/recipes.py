@@ -24,14 +24,19 @@ class Recipe(NamedTuple):
 
 
 BEFORE_28 = "before issue 28"  # its contact rule changed TD3's training; seed 0 trained again since
+ES_29 = "ES's hold weight 30 and 450 generations"  # issue 29: with weight 1, h2v's seed 0 held 4.4 mrad off
 FAST = Recipe("fast", "beats the paper's DQN on 5 of 5 seeds (scripts/stopping_rule.py)")
 RECIPES: dict[str, dict[str, Recipe]] = {
     "dqn": dict.fromkeys(TASKS, FAST),
     "td3": {
-        "v2h": Recipe("td3-es", "every goal on seed 0, the one trained (td3: 1.051 x on seed 0, misses ISE)"),
+        "v2h": Recipe("td3-es", f"every goal on seed 0, also with {ES_29} (td3: 1.051 x, misses ISE)"),
         "v2v": Recipe("td3-latency", f"every goal on 5 of 5 seeds, 131-415 s, {BEFORE_28}; seed 0 since: every goal"),
-        "h2v": Recipe("td3-es", f"every goal on 5 of 5 seeds, 382-473 s, {BEFORE_28}; seed 0 since: 4.4 mrad band"),
-        "h2h": Recipe("td3-es", f"every goal on 5 of 5 seeds, 435-514 s, {BEFORE_28}; seed 0 since: every goal"),
+        "h2v": Recipe(
+            "td3-es", f"every goal on 5 of 5 seeds, 382-473 s, {BEFORE_28}; seed 0 since: every goal, with {ES_29}"
+        ),
+        "h2h": Recipe(
+            "td3-es", f"every goal on 5 of 5 seeds, 435-514 s, {BEFORE_28}; seed 0 since: every goal, with {ES_29}"
+        ),
     },
     "sac": {"v2v": Recipe("sac", "every goal on 1 of 5 seeds (seed 0, 105 s): experimental")},
     "ppo": {},  # no task: PPO's own config never met the goals (docs/training.md)
