@@ -35,6 +35,7 @@ not_in_nav: |
   reproduce-tables/report.md
 exclude_docs: |
   recipe-check/
+  mpc/
 nav:
   - Home: index.md
   - Getting started: getting-started.md

@@ -27,7 +27,9 @@ def __getattr__(name: str) -> Any:
 
 
 CONTROLLERS = OURS
-NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "dqn": "discrete"} | {a: "continuous" for a in CONTINUOUS}
+NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "mpc": "continuous", "dqn": "discrete"} | dict.fromkeys(
+    CONTINUOUS, "continuous"
+)
 
 
 def make_controller(
@@ -54,6 +56,10 @@ def make_controller(
         return su if continuous else Quantized(su, plant.tau_max)
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {list(CONTROLLERS)}, or MODULE:FACTORY")
+    if name == "mpc":
+        from mjcyl.control.mpc import MPC  # brings CasADi
+
+        return MPC(design)
     if levels != 3 and name != "dp":
         raise ValueError(f"levels is the DP's; controller {name!r} has none")
     if name == "dp" and levels != 3:

@@ -14,8 +14,9 @@ from collections.abc import Callable, Iterator
 from numbers import Integral, Real
 
 # s: the longest one step may take: against a controller that hangs, not a real-time bound (the
-# control period is 10 ms; the step times are recorded, so whether a controller keeps it is seen)
-STEP_BUDGET = 1.0
+# control period is 10 ms; the step times are recorded, so whether a controller keeps it is seen).
+# The MPC's solves took up to 4.5 s on a loaded machine (scripts/mpc_study.py: its median 0.28 s there).
+STEP_BUDGET = 10.0
 TOLERANCE = 1e-9  # relative: a torque this far over τ_max is rounding, not out of range
 
 

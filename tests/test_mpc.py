@@ -1,0 +1,44 @@
+"""The MPC (mjcyl.control.mpc): its CasADi model against the analytic plant, and a short episode."""
+
+import numpy as np
+import pytest
+
+from mjcyl.control import Design, make_controller
+from mjcyl.control.mpc import MPC, model
+from mjcyl.env import EllipticCylinderEnv
+from mjcyl.rollout import rollout
+
+
+def test_the_mpcs_model_is_the_analytic_plants_rates_and_contact_forces():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", viscous=2e-5, a=0.04)
+    plant = env.plant
+    rates, forces = model(Design.of(env))
+    rng = np.random.default_rng(0)
+    for theta, omega, tau in zip(
+        rng.uniform(-7, 7, 50), rng.uniform(-15, 15, 50), rng.uniform(-1e-3, 1e-3, 50), strict=True
+    ):
+        accel = float(rates([theta, omega], tau)[1])
+        ours = plant.cylinder.acceleration(theta, omega, tau - plant.viscous * omega)
+        assert accel == pytest.approx(ours, rel=1e-10, abs=1e-9)
+        normal, friction = (float(v) for v in forces([theta, omega], tau))
+        n_ref, f_ref = plant.contact_forces(theta, omega, (tau,))
+        assert normal == pytest.approx(n_ref, rel=1e-10) and friction == pytest.approx(f_ref, rel=1e-10, abs=1e-12)
+
+
+@pytest.mark.slow
+def test_the_mpc_brakes_into_v2h_within_its_limits():
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", episode_steps=80)
+    controller = MPC(Design.of(env), horizon=0.6)  # v2h brakes within 0.6 s; the default 1.2 s is h2h's
+    traj = rollout(env, controller)
+    assert traj.failed is None and np.all(np.abs(traj.tau) <= env.tau_max)
+    assert abs(traj.theta[-1] - env.theta_ref) < 0.02  # settled by 0.8 s (SU: 0.69 s, the DP: 0.61 s)
+    planned_x, planned_u = controller._plan
+    normal, _ = model(Design.of(env))[1](planned_x[:, :-1], planned_u[None, :])
+    assert np.all(np.asarray(normal) >= 0.1 * env.plant.mass * env.plant.g - 1e-9)
+
+
+def test_the_mpc_refuses_a_field_and_discrete_actions():
+    with pytest.raises(ValueError, match="torque actuator"):
+        make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="continuous", actuation="field"))
+    with pytest.raises(ValueError, match="plays torques"):
+        make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="discrete"))
