@@ -1,11 +1,12 @@
-"""The MPC (mjcyl.control.mpc) on the swing-up tasks, beside the DP oracle: ISE, settling, hold,
-torque variation and the solve time per step, on time and with the sensor 2 steps late.
+"""The MPC (mjcyl.control.mpc) or TVLQR (mjcyl.control.tvlqr) on the swing-up tasks, beside the DP
+oracle: ISE, settling, hold, torque variation and the time per step, on time and 2 steps late.
 
-    python scripts/mpc_study.py > docs/mpc-table.md      # [--tasks h2v h2h] [--backends analytic mujoco]
+    python scripts/mpc_study.py > docs/mpc/table.md                         # the MPC
+    python scripts/mpc_study.py --controller tvlqr > docs/mpc/tvlqr.md      # [--tasks ...] [--backends ...]
 
 One whole episode (2048 steps) per row; the DP is the project's oracle (three torque levels, the
-default grid) for the same cylinder, on time. Each episode takes minutes: IPOPT solves one
-nonlinear program per step.
+default grid) for the same cylinder, on time. An MPC episode takes minutes (IPOPT solves one
+nonlinear program per step); TVLQR's one program is solved when it is built.
 """
 
 from __future__ import annotations
@@ -24,13 +25,15 @@ from mjcyl.wrappers import Latency
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--controller", default="mpc", choices=["mpc", "tvlqr"])
     parser.add_argument("--tasks", nargs="+", default=["h2v", "h2h"])
     parser.add_argument("--backends", nargs="+", default=["analytic", "mujoco"])
     parser.add_argument("--latencies", nargs="+", type=int, default=[0, 2])
     args = parser.parse_args(argv)
     command = " ".join(["python", "scripts/mpc_study.py", *(argv if argv is not None else sys.argv[1:])])
     print(f"`{command}` (the nominal cylinder, m 20 g, a 34 mm, b 26 mm):\n")
-    columns = "ISE | × DP | settling [s] | band [mrad] | variation [τ_max] | solve per step [ms]: median, max"
+    per_step = "solve" if args.controller == "mpc" else "time"
+    columns = f"ISE | × DP | settling [s] | band [mrad] | variation [τ_max] | {per_step} per step [ms]: median, max"
     print(f"| task | backend | sensor | {columns} |")
     print("|---|---|---|---|---|---|---|---|---|")
     for task in args.tasks:
@@ -39,7 +42,7 @@ def main(argv: list[str] | None = None) -> None:
             solution = cached_solve(dp_env.plant, dp_env.theta0, dp_env.theta_ref, progress=False)
             dp = rollout(dp_env, DPController(solution)).metrics()["ise"]
             env = EllipticCylinderEnv(task=task, backend=backend, action_type="continuous")
-            controller = make_controller("mpc", env)
+            controller = make_controller(args.controller, env)
             for latency in args.latencies:
                 traj = rollout(Latency(env, latency) if latency else env, controller)
                 m = traj.metrics()
@@ -48,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
                 sensor = "on time" if not latency else f"{latency} steps late"
                 cells = [task, backend, sensor, f"{m['ise']:.4f}", f"{m['ise'] / dp:.3f}", settle]
                 cells += [f"{1e3 * m['error_band']:.2f}", f"{m['torque_variation']:.1f}"]
-                cells += [f"{np.median(ms):.0f}, {ms.max():.0f}" + (f" (failed: {traj.failed})" if traj.failed else "")]
+                cells += [f"{np.median(ms):.2g}, {ms.max():.2g}" + (f" (failed: {traj.failed})" if traj.failed else "")]
                 print("| " + " | ".join(cells) + " |", flush=True)
 
 

@@ -1,10 +1,11 @@
-"""The MPC (mjcyl.control.mpc): its CasADi model against the analytic plant, and a short episode."""
+"""The MPC and TVLQR: their CasADi model against the analytic plant, their plans and their episodes."""
 
 import numpy as np
 import pytest
 
 from mjcyl.control import Design, make_controller
 from mjcyl.control.mpc import MPC, model
+from mjcyl.control.tvlqr import TVLQR
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.rollout import rollout
 
@@ -40,5 +41,29 @@ def test_the_mpc_brakes_into_v2h_within_its_limits():
 def test_the_mpc_refuses_a_field_and_discrete_actions():
     with pytest.raises(ValueError, match="torque actuator"):
         make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="continuous", actuation="field"))
-    with pytest.raises(ValueError, match="plays torques"):
+    with pytest.raises(ValueError, match="play torques"):
         make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="discrete"))
+
+
+@pytest.mark.slow
+def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr():
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
+    controller = TVLQR(Design.of(env))
+    x, u = controller.x_plan, controller.u_plan
+    assert x[:, 0] == pytest.approx([env.theta0, 0.0]) and x[:, -1] == pytest.approx([env.theta_ref, 0.0], abs=1e-9)
+    assert np.all(np.abs(u) <= env.tau_max * (1 + 1e-4))  # IPOPT relaxes bounds a hair; what is played is clipped
+    normal, _ = model(Design.of(env))[1](x[:, :-1], u[None, :])
+    assert np.all(np.asarray(normal) >= 0.1 * env.plant.mass * env.plant.g - 1e-9)
+    # at rest on the target the recursion's fixed point is the infinite-horizon LQR (lqr.py, on the
+    # plant's own 1 ms map): the last gains, on the model's 5 ms RK4, agree with it
+    np.testing.assert_allclose(controller.gains[-1], controller.K_ref, rtol=1e-3)
+
+
+@pytest.mark.slow
+def test_tvlqr_is_within_1_percent_of_the_dp_and_holds_within_1_mrad():
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous")
+    traj = rollout(env, make_controller("tvlqr", env))
+    discrete = EllipticCylinderEnv(task="v2h", backend="analytic")
+    dp = rollout(discrete, make_controller("dp", discrete, progress=False)).metrics()["ise"]
+    metrics = traj.metrics()
+    assert metrics["ise"] <= 1.01 * dp and metrics["error_band"] < 1e-3, (metrics, dp)

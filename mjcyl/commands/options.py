@@ -69,7 +69,8 @@ def controller_help(levels: bool) -> str:
         "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, "
         f"the least ISE any controller can reach with {torques}; solved once per cylinder and task, then cached; "
         "mpc: nonlinear MPC on the nominal model (CasADi and IPOPT: the ISE over 1.2 s, the torque and contact "
-        "limits as constraints; 0.1 s or more a step: not real time); "
+        "limits as constraints; 0.1 s or more a step: not real time); tvlqr: that program solved once for "
+        "the swing-up, tracked by a time-varying LQR, then the LQR at the target; "
         "or yours: MODULE:FACTORY (a module on the path or a .py file, and a function in it that takes the "
         "design and returns an mjcyl.control.Controller; it is imported, and so runs: docs/your-controller.md)"
     )

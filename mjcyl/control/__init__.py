@@ -27,9 +27,13 @@ def __getattr__(name: str) -> Any:
 
 
 CONTROLLERS = OURS
-NATIVE_ACTION_TYPE = {"su": "continuous", "dp": "discrete", "mpc": "continuous", "dqn": "discrete"} | dict.fromkeys(
-    CONTINUOUS, "continuous"
-)
+NATIVE_ACTION_TYPE = {
+    "su": "continuous",
+    "dp": "discrete",
+    "mpc": "continuous",
+    "tvlqr": "continuous",
+    "dqn": "discrete",
+} | dict.fromkeys(CONTINUOUS, "continuous")
 
 
 def make_controller(
@@ -60,6 +64,10 @@ def make_controller(
         from mjcyl.control.mpc import MPC  # brings CasADi
 
         return MPC(design)
+    if name == "tvlqr":
+        from mjcyl.control.tvlqr import TVLQR  # brings CasADi
+
+        return TVLQR(design)
     if levels != 3 and name != "dp":
         raise ValueError(f"levels is the DP's; controller {name!r} has none")
     if name == "dp" and levels != 3:

@@ -55,47 +55,73 @@ def model(design: Design):
     return rates, forces
 
 
+def step_map(design: Design):
+    """x_{k+1} = F(x_k, u) over one control step, as a CasADi function (RK4, SUBSTEPS steps)."""
+    import casadi as ca
+
+    rates, _ = model(design)
+    h = design.dt / SUBSTEPS
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+    step = x
+    for _ in range(SUBSTEPS):
+        k1 = rates(step, u)
+        k2 = rates(step + h / 2 * k1, u)
+        k3 = rates(step + h / 2 * k2, u)
+        k4 = rates(step + h * k3, u)
+        step = step + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("advance", [x, u], [step])
+
+
+def program(design: Design, steps: int):
+    """The module doc's program over `steps` control steps without its terminal cost: (opti, X, U,
+    start, cost), X (2, steps + 1) the states, U (1, steps) the torques, start the parameter x_0."""
+    import casadi as ca
+
+    if design.plant.actuation != "torque":
+        raise ValueError("the model takes a torque actuator; with a field, play SU or the DP")
+    if design.action_type != "continuous":
+        raise ValueError("the model's controllers play torques: use action_type 'continuous'")
+    advance, (_, forces) = step_map(design), model(design)
+    p, dt, tau_max, ref = design.plant, design.dt, design.tau_max, design.task.theta_ref
+    opti = ca.Opti()
+    X, U, start = opti.variable(2, steps + 1), opti.variable(1, steps), opti.parameter(2)
+    opti.subject_to(X[:, 0] == start)
+    cost = ca.MX(0)
+    for k in range(steps):
+        opti.subject_to(X[:, k + 1] == advance(X[:, k], U[k]))
+        normal, friction = forces(X[:, k], U[k])
+        opti.subject_to(normal >= NORMAL_MARGIN * p.mass * p.g)
+        grip = FRICTION_MARGIN * p.friction * normal
+        opti.subject_to(opti.bounded(-grip, friction, grip))
+        cost += dt * ((X[0, k] - ref) ** 2 + R * (U[k] / tau_max) ** 2)
+    opti.subject_to(opti.bounded(-tau_max, U, tau_max))
+    opti.solver("ipopt", {"print_time": False, "expand": True}, IPOPT)  # expand: SX, faster to evaluate
+    return opti, X, U, start, cost
+
+
+def solve(opti, X, U, start, x: np.ndarray, guess_x: np.ndarray, guess_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plan (states, torques) from x, IPOPT started at the guess."""
+    opti.set_value(start, x)
+    opti.set_initial(X, guess_x)
+    opti.set_initial(U, guess_u)
+    try:
+        solution = opti.solve()
+        return np.asarray(solution.value(X)), np.atleast_1d(solution.value(U))
+    except RuntimeError:  # IPOPT stopped short (iterations, infeasible start): its last iterate is still a plan
+        return np.asarray(opti.debug.value(X)), np.atleast_1d(opti.debug.value(U))
+
+
 class MPC(Controller):
     """The MPC of the module doc for a design (continuous torque; a torque actuator)."""
 
     action_type = "continuous"
 
     def __init__(self, design: Design, horizon: float = HORIZON) -> None:
-        import casadi as ca
-
-        if design.plant.actuation != "torque":
-            raise ValueError("the MPC's model takes a torque actuator; with a field, play SU or the DP")
-        if design.action_type != "continuous":
-            raise ValueError("the MPC plays torques: use action_type 'continuous'")
         self.design, self.steps = design, max(1, round(horizon / design.dt))
-        rates, forces = model(design)
-        dt, h = design.dt, design.dt / SUBSTEPS
-        x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
-        step = x
-        for _ in range(SUBSTEPS):
-            k1 = rates(step, u)
-            k2 = rates(step + h / 2 * k1, u)
-            k3 = rates(step + h / 2 * k2, u)
-            k4 = rates(step + h * k3, u)
-            step = step + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        advance = ca.Function("advance", [x, u], [step])
-        p, tau_max, ref, n = design.plant, design.tau_max, design.task.theta_ref, self.steps
-        opti = ca.Opti()
-        X, U, start = opti.variable(2, n + 1), opti.variable(1, n), opti.parameter(2)
-        opti.subject_to(X[:, 0] == start)
-        cost = ca.MX(0)
-        for k in range(n):
-            opti.subject_to(X[:, k + 1] == advance(X[:, k], U[k]))
-            normal, friction = forces(X[:, k], U[k])
-            opti.subject_to(normal >= NORMAL_MARGIN * p.mass * p.g)
-            grip = FRICTION_MARGIN * p.friction * normal
-            opti.subject_to(opti.bounded(-grip, friction, grip))
-            cost += dt * ((X[0, k] - ref) ** 2 + R * (U[k] / tau_max) ** 2)
-        cost += dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2)
-        opti.subject_to(opti.bounded(-tau_max, U, tau_max))
-        opti.minimize(cost)
-        opti.solver("ipopt", {"print_time": False, "expand": True}, IPOPT)  # expand: SX, faster to evaluate
-        self._opti, self._X, self._U, self._start = opti, X, U, start
+        n, ref = self.steps, design.task.theta_ref
+        opti, X, U, start, cost = program(design, n)
+        opti.minimize(cost + design.dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2))
+        self._program = (opti, X, U, start)
         start_state = np.array([design.task.theta0, 0.0])
         self._first = self._solve(start_state, np.tile(start_state[:, None], (1, n + 1)), np.zeros(n))
         self.reset()
@@ -104,15 +130,7 @@ class MPC(Controller):
         self._plan = self._first  # the solve from the task's start at rest, made when built
 
     def _solve(self, x: np.ndarray, guess_x: np.ndarray, guess_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        opti = self._opti
-        opti.set_value(self._start, x)
-        opti.set_initial(self._X, guess_x)
-        opti.set_initial(self._U, guess_u)
-        try:
-            solution = opti.solve()
-            return np.asarray(solution.value(self._X)), np.atleast_1d(solution.value(self._U))
-        except RuntimeError:  # IPOPT stopped short (iterations, infeasible start): its last iterate is still a plan
-            return np.asarray(opti.debug.value(self._X)), np.atleast_1d(opti.debug.value(self._U))
+        return solve(*self._program, x, guess_x, guess_u)
 
     def act(self, reading: Reading) -> float:
         if reading.omega is None:

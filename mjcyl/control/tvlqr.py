@@ -1,0 +1,80 @@
+"""Trajectory optimization, then a time-varying LQR to track it, then the LQR at the target.
+
+When built, the controller solves the MPC's program (mjcyl.control.mpc: the ISE, the torque bound,
+the hop and slip limits) once, from the task's start at rest over PLAN seconds, ending at the target
+at rest: the nominal swing-up (x*_k, u*_k). Along it the step map is linearized,
+δx_{k+1} = A_k δx_k + B_k δu_k, and the Riccati recursion run backwards from the target's
+infinite-horizon cost-to-go S_N (the LQR of mjcyl.control.lqr on the same Q and R):
+
+    K_k = (R + B_kᵀ S_{k+1} B_k)⁻¹ B_kᵀ S_{k+1} A_k,   S_k = Q + A_kᵀ S_{k+1} (A_k − B_k K_k).
+
+Each step k of the plan it plays u*_k − K_k (x − x*_k), after the plan's end the target's LQR
+u_eq − K (x − x_ref), both saturated at ±τ_max. Q and R are SU's LQR's (Bryson: 0.05 rad and
+1 rad/s cost as much as τ_max). One solve when built; each step a matrix-vector product.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjcyl.control.base import Controller, Design, Reading
+from mjcyl.control.lqr import linearize, lqr
+from mjcyl.control.mpc import W_OMEGA, W_THETA, program, solve, step_map
+from mjcyl.control.swingup import LQR_Q, LQR_R_TAU_MAX
+
+PLAN = 2.0  # s: the swing-up with room to arrive at rest (h2h's takes 1.2 s)
+
+
+class TVLQR(Controller):
+    """The controller of the module doc for a design (continuous torque; a torque actuator)."""
+
+    action_type = "continuous"
+
+    def __init__(self, design: Design, plan_s: float = PLAN) -> None:
+        import casadi as ca
+
+        self.design, n = design, max(1, round(plan_s / design.dt))
+        ref, tau_max = design.task.theta_ref, design.tau_max
+        x0 = np.array([design.task.theta0, 0.0])
+        # The program is not convex: IPOPT is started twice, from the straight line to the target and
+        # from the plan of the MPC's soft-ended program (solved from standing still), and the plan of
+        # least ISE that ends at the target at rest is kept.
+        opti, X, U, start, cost = program(design, n)
+        opti.minimize(cost + design.dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2))
+        soft = solve(opti, X, U, start, x0, np.tile(x0[:, None], (1, n + 1)), np.zeros(n))
+        opti, X, U, start, cost = program(design, n)
+        opti.subject_to(X[:, n] == ca.vertcat(ref, 0.0))
+        opti.minimize(cost)
+        plans = []
+        for guess in ((np.linspace(x0, [ref, 0.0], n + 1).T, np.zeros(n)), soft):
+            plan = solve(opti, X, U, start, x0, *guess)
+            if opti.stats()["success"]:
+                plans.append(plan)
+        if not plans:
+            raise RuntimeError(f"TVLQR found no plan from {x0[0]:g} rad to {ref:g} rad at rest in {plan_s:g} s")
+        self.x_plan, self.u_plan = min(plans, key=lambda p: float(np.sum((p[0][0] - ref) ** 2)))
+        advance = step_map(design)
+        x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+        jacobians = ca.Function("AB", [x, u], [ca.jacobian(advance(x, u), x), ca.jacobian(advance(x, u), u)])
+        self.R = np.array([[LQR_R_TAU_MAX / tau_max**2]])
+        A_ref, B_ref, self.tau_eq = linearize(design.plant.replace(actuator_lag=0.0), ref, design.dt)
+        self.K_ref, S = lqr(A_ref, B_ref, LQR_Q, self.R)
+        self.gains = np.empty((n, 1, 2))
+        for k in reversed(range(n)):
+            A, B = (np.asarray(m) for m in jacobians(self.x_plan[:, k], self.u_plan[k]))
+            K = np.linalg.solve(self.R + B.T @ S @ B, B.T @ S @ A)
+            S = LQR_Q + A.T @ S @ (A - B @ K)
+            self.gains[k] = K
+        self.S0 = S  # the cost-to-go of a deviation at the plan's start
+
+    def act(self, reading: Reading) -> float:
+        if reading.omega is None:
+            raise ValueError("TVLQR needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
+        x = np.array([reading.theta, reading.omega])
+        k = round(reading.t / self.design.dt)
+        if k < len(self.gains):
+            tau = float(self.u_plan[k] - (self.gains[k] @ (x - self.x_plan[:, k]))[0])
+        else:
+            tau = float(self.tau_eq - (self.K_ref @ (x - [self.design.task.theta_ref, 0.0]))[0])
+        tau_max = self.design.tau_max
+        return min(tau_max, max(-tau_max, tau))
