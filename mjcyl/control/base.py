@@ -73,6 +73,14 @@ class Controller(abc.ABC):
         """The action for this step."""
 
 
+def full_state(r: Reading, who: str) -> tuple[float, float]:
+    """(θ, θ̇) of the reading, for a controller that needs both: a ValueError naming `who` where the
+    sensor gave the angle alone."""
+    if r.omega is None:
+        raise ValueError(f"{who} needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
+    return r.theta, r.omega
+
+
 def with_state(r: Reading, theta: float, omega: float | None) -> Reading:
     """The reading with another state: what a wrapper that estimates or predicts hands on."""
     return dataclasses.replace(r, theta=theta, omega=omega)

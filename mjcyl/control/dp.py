@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse
 
 from analytic import Plant
-from mjcyl.control.base import Controller, Reading
+from mjcyl.control.base import Controller, Reading, full_state
 from mjcyl.files import cache_dir, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
@@ -258,9 +258,8 @@ class DPController(Controller):
         self.applied = 0.0  # the actuator's torque, followed from the commands (lag only)
 
     def act(self, reading: Reading) -> int | float:
-        if reading.omega is None:
-            raise ValueError("the DP needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
-        q = _interpolate(self.solution.q, self.solution.grid, reading.theta, reading.omega, self.applied)
+        theta, omega = full_state(reading, "the DP")
+        q = _interpolate(self.solution.q, self.solution.grid, theta, omega, self.applied)
         action = int(np.argmin(q))
         u = self.solution.levels[action] * self.tau_max
         self.applied = u + (self.applied - u) * self.decay

@@ -1,4 +1,4 @@
-"""A controller by what the command line calls it: one of ours by name (su, dp, dqn, sac, td3, ppo), or
+"""A controller by what the command line calls it: one of ours by name (mjcyl.controller_names.OURS), or
 anyone's by import path, `package.module:factory` or `path/to/file.py:factory`. A factory is called
 with the Design (what the controller's designer knows) and returns a Controller; the module it comes
 from is imported, and so runs: name only code you trust, as with any Python you run.
@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from mjcyl.control import CONTROLLERS, NATIVE_ACTION_TYPE, make_controller
+from mjcyl.control import NATIVE_ACTION_TYPE, make_controller
 from mjcyl.control.base import Controller, Design
 from mjcyl.controller_names import is_import_path
 
@@ -65,9 +65,7 @@ def resolve(
 ) -> Factory:
     """The factory `spec` names: one of ours, with make_controller's options, or anyone's by import path
     (load_factory), which takes none of them."""
-    if not is_import_path(spec):
-        if spec not in CONTROLLERS:
-            raise ValueError(f"unknown controller {spec!r}; valid: {list(CONTROLLERS)}, or MODULE:FACTORY")
+    if not is_import_path(spec):  # an unknown name: make_controller says so when the factory is called
         return functools.partial(
             make_controller, spec, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels
         )

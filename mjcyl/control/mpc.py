@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjcyl.control.base import Controller, Design, Reading
+from mjcyl.control.base import Controller, Design, Reading, full_state
 
 HORIZON = 1.2  # s: h2h's swing-up takes 1.2 s (the DP's), the longest of the four tasks
 SUBSTEPS = 2  # RK4 steps per control step in the prediction (5 ms; the plant integrates at 1 ms)
@@ -133,11 +133,7 @@ class MPC(Controller):
         return solve(*self._program, x, guess_x, guess_u)
 
     def act(self, reading: Reading) -> float:
-        if reading.omega is None:
-            raise ValueError(
-                "the MPC needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)"
-            )
-        x = np.array([reading.theta, reading.omega])
+        x = np.array(full_state(reading, "the MPC"))
         planned_x, planned_u = self._plan
         shifted_x = np.hstack([x[:, None], planned_x[:, 2:], planned_x[:, -1:]])  # the plan a step on, from here
         self._plan = self._solve(x, shifted_x, np.hstack([planned_u[1:], planned_u[-1:]]))

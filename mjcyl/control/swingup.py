@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from analytic import Plant
-from mjcyl.control.base import Controller, Reading
+from mjcyl.control.base import Controller, Reading, full_state
 from mjcyl.control.lqr import linearize, lqr
 
 K_E = 0.8  # N m / J: swing-up gain, the paper's, the same for every task and cylinder
@@ -82,9 +82,7 @@ class SwingUpLQR(Controller):
         self.applied = 0.0  # the actuator's torque, followed from the commands (lag only): off at the start
 
     def act(self, reading: Reading) -> float:
-        theta, omega = reading.theta, reading.omega
-        if omega is None:
-            raise ValueError("SU needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
+        theta, omega = full_state(reading, "SU")
         alpha = self.blend(theta, omega)
         tau_lqr = self.lqr_torque(theta, omega) if alpha > 0 else 0.0
         tau_su = self.swing_up_torque(theta, omega) if alpha < 1 else 0.0

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
-from mjcyl.control.base import Controller, Reading
+from mjcyl.control.base import Controller, Reading, full_state
 from mjcyl.control.dp import ACTIONS
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy, read_spec
 from mjcyl.control.shipped import ALGORITHMS
@@ -60,11 +60,8 @@ class _Trained(Controller):
 
     def _act(self, reading: Reading):
         """The policy's action for the reading (θ, ω), and the network's next last-action input."""
-        if reading.omega is None:
-            raise ValueError(
-                "a policy needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)"
-            )
-        row = [reading.theta, reading.omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        theta, omega = full_state(reading, "a policy")
+        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
         return policy_actions(self.model, np.array([row], dtype=np.float32))[0]
 
 

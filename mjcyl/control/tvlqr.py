@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjcyl.control.base import Controller, Design, Reading
+from mjcyl.control.base import Controller, Design, Reading, full_state
 from mjcyl.control.lqr import linearize, lqr
 from mjcyl.control.mpc import W_OMEGA, W_THETA, program, solve, step_map
 from mjcyl.control.swingup import LQR_Q, LQR_R_TAU_MAX
@@ -65,12 +65,9 @@ class TVLQR(Controller):
             K = np.linalg.solve(self.R + B.T @ S @ B, B.T @ S @ A)
             S = LQR_Q + A.T @ S @ (A - B @ K)
             self.gains[k] = K
-        self.S0 = S  # the cost-to-go of a deviation at the plan's start
 
     def act(self, reading: Reading) -> float:
-        if reading.omega is None:
-            raise ValueError("TVLQR needs the angular speed: give it an estimator (mjcyl.control.estimator.Estimated)")
-        x = np.array([reading.theta, reading.omega])
+        x = np.array(full_state(reading, "TVLQR"))
         k = round(reading.t / self.design.dt)
         if k < len(self.gains):
             tau = float(self.u_plan[k] - (self.gains[k] @ (x - self.x_plan[:, k]))[0])
