@@ -13,6 +13,7 @@ from analytic import Plant
 from analytic.cylinder import Bound
 from mjcyl import rewards
 from mjcyl.backends import AnalyticBackend, MujocoBackend
+from mjcyl.disturbance import Disturbance
 from mjcyl.rewards import ArrayLike
 from mjcyl.tasks import Task, get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
@@ -101,8 +102,8 @@ class EllipticCylinderEnv(gym.Env):
 
     ## Info
     theta, omega (float64), tau (N m commanded; with a field, its torque at the start of the step),
-    tau_applied (N m, the actuator's torque at the end of the step: differs with lag, a slew limit
-    or a field),
+    tau_applied (N m, the actuator's torque at the end of the step: differs with lag, a slew limit,
+    a field or a disturbance),
     x, z (center in m: x the horizontal travel since reset, z the height above the plane), time (s),
     normal_force and friction_force (N, the plane's force on the cylinder, friction along +x),
     contact ("rolling" | "slipping" | "airborne"), diverged, the reward terms (reward_charge: 0 but
@@ -118,6 +119,8 @@ class EllipticCylinderEnv(gym.Env):
     ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), action_units
     ("normalized" | "si"), render_mode (None | "rgb_array": render() returns the picture of
     mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override the task's), episode_steps (2048),
+    disturbance (an `mjcyl.disturbance.Disturbance`: the actuator's response factor, torque noise and
+    pulses, drawn at each reset from the env's generator; a torque actuator only),
     reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
     """
 
@@ -138,6 +141,7 @@ class EllipticCylinderEnv(gym.Env):
         reward_floor: float = -math.inf,
         width: int = 640,
         height: int = 480,
+        disturbance: Disturbance | None = None,
         **parameters,
     ) -> None:
         spec = get_task(task)
@@ -155,6 +159,10 @@ class EllipticCylinderEnv(gym.Env):
         if not (isinstance(episode_steps, int) and episode_steps > 0):
             raise ValueError(f"episode_steps must be a positive int, got {episode_steps!r}")
         self.reward_floor = check_floor(reward_floor)
+        if disturbance is not None and self.plant.actuation != "torque":
+            raise ValueError("a disturbance (mjcyl.disturbance) perturbs a torque: it needs actuation='torque'")
+        self.disturbance = None if disturbance == Disturbance() else disturbance  # the default does nothing
+        self._offsets = np.zeros(episode_steps)  # N m: the disturbance's n(k) + p(k) of this episode, drawn at reset
         self.theta0 = ANGLE.check("theta0", spec.theta0 if theta0 is None else theta0)
         self.theta_ref = ANGLE.check("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
         if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
@@ -194,6 +202,8 @@ class EllipticCylinderEnv(gym.Env):
         omega = SPEED.check("omega0", options.get("omega0", 0.0))
         self._set_plant(self._episode_plant(options.get("parameters") or {}))
         self.backend.reset(theta, omega)
+        if self.disturbance is not None:
+            self._offsets = self.disturbance.offsets(self.np_random, self.episode_steps, CONTROL_DT, self.tau_max)
         self._tau = 0.0
         self._steps = 0
         self._diverged = False
@@ -207,6 +217,8 @@ class EllipticCylinderEnv(gym.Env):
         if self.broken:
             raise RuntimeError(f"the contact broke ({self.broken}): the episode ended; call reset() before step()")
         command, tau = self.command(action)
+        if self.disturbance is not None:  # past the episode's end, its offsets come round again
+            command = (self.disturbance.applied(tau, self._offsets[self._steps % self.episode_steps], self.tau_max),)
         self.backend.step(command)
         self._tau = tau
         self._steps += 1

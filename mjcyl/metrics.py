@@ -14,7 +14,19 @@ from mjcyl.rewards import WIDE_BAND
 
 SETTLE_BAND = WIDE_BAND  # rad: |e| within this counts as settled (the paper's normalized-reward band)
 ERROR_BAND_WINDOW = 5.0  # s: the error band is max |e| over the last this many seconds
-METRIC_NAMES = ("ise", "itse", "settling_time", "error_band", "overshoot", "effort", "switches", "torque_variation")
+METRIC_NAMES = (
+    "ise",
+    "itse",
+    "settling_time",
+    "error_band",
+    "overshoot",
+    "effort",
+    "switches",
+    "torque_variation",
+    "torque_step_std",
+    "caps_smoothness",
+    "peak_torque",
+)
 
 
 def episode_metrics(
@@ -26,7 +38,8 @@ def episode_metrics(
     tau_max: float,
     episode_steps: int | None = None,
 ) -> dict:
-    """ISE, ITSE, settling time, error band, overshoot, control effort, torque switches and variation.
+    """ISE, ITSE, settling time, error band, overshoot, control effort, torque switches, variation and
+    smoothness, and peak torque.
 
     theta: N+1 angles θ(nΔt) [rad], unwrapped; tau: N torques [N m]; dt: the control period [s];
     tau_max: the torque limit [N m].
@@ -39,6 +52,9 @@ def episode_metrics(
     - effort = Σ |τ| Δt [N m s]; switches: how often sign(τ) changes between consecutive steps.
     - torque_variation = Σ |τ(n+1) − τ(n)| / τ_max: the torque's total variation in units of the
       limit (a bang-bang switch from −τ_max to +τ_max adds 2; a smooth hold adds next to nothing).
+    - torque_step_std = std(τ(n+1) − τ(n)) / τ_max: RealAIGym's smoothness score.
+    - caps_smoothness: CAPS's frequency-weighted smoothness of τ / τ_max (`caps_smoothness`).
+    - peak_torque = max |τ| / τ_max.
 
     An episode cut short (fewer than `episode_steps` torques: its contact broke, or it diverged) is
     charged as the env's reward charges it, so that ending it early never scores better than never
@@ -83,4 +99,20 @@ def episode_metrics(
         "effort": float(np.sum(np.abs(tau)) * dt),
         "switches": int(np.count_nonzero(sign[1:] != sign[:-1])),
         "torque_variation": float(np.sum(np.abs(np.diff(tau))) / tau_max),
+        "torque_step_std": float(np.std(np.diff(tau)) / tau_max) if tau.size > 1 else 0.0,
+        "caps_smoothness": caps_smoothness(tau / tau_max, dt),
+        "peak_torque": float(np.max(np.abs(tau)) / tau_max) if tau.size else 0.0,
     }
+
+
+def caps_smoothness(action: np.ndarray, dt: float) -> float:
+    """Mysore et al. 2021 (CAPS), Sm = 2 / (n f_s) Σ_i M_i f_i over the n bins of the action's
+    one-sided spectrum: M_i = 2 |X_i| / N the amplitude at frequency f_i = i f_s / N, f_s = 1 / dt
+    (the DC bin, f = 0, adds nothing). Lower is smoother: a sine of amplitude A at f adds 2 A f / (n f_s);
+    0 for a constant."""
+    action = np.asarray(action, dtype=np.float64)
+    if action.size < 2:
+        return 0.0
+    amplitude = 2.0 * np.abs(np.fft.rfft(action)) / action.size
+    frequency = np.fft.rfftfreq(action.size, dt)
+    return float(2.0 * np.sum(amplitude * frequency) / (amplitude.size / dt))

@@ -20,6 +20,23 @@ def test_hand_computed_case():
     assert m["effort"] == pytest.approx(2e-3 * 0.5)
     assert m["switches"] == 2  # + -> - -> 0
     assert m["torque_variation"] == pytest.approx(2 + 1)  # |-1 - 1| + |0 - (-1)|, in tau_max
+    assert m["torque_step_std"] == pytest.approx(1.5)  # steps -2 and +1 tau_max: each 1.5 from their mean
+    assert m["peak_torque"] == pytest.approx(1.0)
+
+
+def test_caps_smoothness_of_a_sine_and_a_constant():
+    # tau / tau_max = A sin(2 pi f t) on a bin of the spectrum: one amplitude A at f, so
+    # Sm = 2 A f / (n f_s) with n = N / 2 + 1 bins (N even)
+    dt, n_samples, amplitude, f = 0.01, 1000, 0.4, 5.0
+    t = dt * np.arange(n_samples)
+    tau = 1e-3 * amplitude * np.sin(2 * math.pi * f * t)
+    m = episode_metrics(np.zeros(n_samples + 1), tau, 0.0, 1.0, dt, tau_max=1e-3)
+    assert m["caps_smoothness"] == pytest.approx(2 * amplitude * f / ((n_samples // 2 + 1) / dt), rel=1e-9)
+    assert m["torque_step_std"] == pytest.approx(np.std(np.diff(amplitude * np.sin(2 * math.pi * f * t))))
+    assert m["peak_torque"] == pytest.approx(amplitude, rel=1e-3)
+    constant = episode_metrics(np.zeros(11), np.full(10, 5e-4), 0.0, 1.0, dt, tau_max=1e-3)
+    assert constant["caps_smoothness"] == 0.0
+    assert constant["torque_step_std"] == 0.0
 
 
 def test_torque_variation_of_a_sine_is_its_total_variation():
