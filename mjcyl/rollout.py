@@ -15,13 +15,22 @@ from mjcyl.wrappers import measured
 __all__ = ["Trajectory", "rollout"]
 
 
-def rollout(env: gym.Env, controller: Controller, seed: int | None = 0, budget: float = STEP_BUDGET) -> Trajectory:
+def rollout(
+    env: gym.Env,
+    controller: Controller,
+    seed: int | None = 0,
+    budget: float = STEP_BUDGET,
+    tau_limit: float | None = None,
+) -> Trajectory:
     """One whole episode (env.episode_steps steps, or until it diverges, its contact breaks or the
     controller fails) from the env's start state.
     The controller acts on what the sensor measured (`mjcyl.wrappers`: noise, latency; the true
     state where the env has no sensor wrapper); the trajectory is the true one. A controller that
     raises, returns an action that is no action of the env's or takes over `budget` seconds for a step
-    (mjcyl.control.guard) ends the episode there, with the reason in the trajectory's `failed`."""
+    (mjcyl.control.guard) ends the episode there, with the reason in the trajectory's `failed`.
+    `tau_limit` [N m] is the torque the controller may ask for: its design's τ_max (default the env's). A
+    controller designed for another cylinder than the env's is held to its own limit, and the env
+    saturates what it asks at the true one."""
     base = env.unwrapped
     if not isinstance(base, EllipticCylinderEnv):
         raise TypeError(f"rollout plays an EllipticCylinderEnv (wrapped or not), got {type(base).__name__}")
@@ -34,6 +43,7 @@ def rollout(env: gym.Env, controller: Controller, seed: int | None = 0, budget: 
     seconds: list[float] = []
     x, z = [info["x"]], [info["z"]]
     torque = base.plant.actuation == "torque"
+    limit = base.tau_max if tau_limit is None else tau_limit
     failed = None
     with timed_calls(budget) as call:
         try:
@@ -47,7 +57,7 @@ def rollout(env: gym.Env, controller: Controller, seed: int | None = 0, budget: 
             now = Reading(float(theta_read), speed, CONTROL_DT * len(tau), base.theta_ref)
             try:
                 chosen, spent = call(controller.act, now)
-                action: float | int | np.ndarray = checked_action(chosen, base.action_type, base.tau_max, torque)
+                action: float | int | np.ndarray = checked_action(chosen, base.action_type, limit, torque)
             except ControllerFailure as failure:
                 failed = f"at step {len(tau)} (t = {now.t:.2f} s): {failure}"
                 break

@@ -260,6 +260,9 @@ def test_a_robustness_case_is_checked_as_a_case(tmp_path):
         assert not is_done(tmp_path, case)
     with pytest.raises(ValueError, match="another cell"):
         load_cell(path, trajectories=False)
+    _edit(path, lambda r: r["cell"].update(latency=1) or r.update(metrics={"ise": "1.5"}))  # a scorecard's metrics
+    with pytest.raises(ValueError, match="metrics"):
+        load_cell(path, trajectories=False)
 
 
 def test_a_bad_stored_cell_is_run_again_and_stored_over(tmp_path, stored):

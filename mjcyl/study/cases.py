@@ -10,8 +10,19 @@ from dataclasses import dataclass
 
 from analytic import Plant
 from mjcyl.controller_names import file_stem
+from mjcyl.disturbance import Disturbance
 from mjcyl.lab import NOMINAL
+from mjcyl.timing import EPISODE_STEPS
 
+# The fields that came after the robustness study's first cases, with their defaults.
+LATER = {
+    "source_sha256": None,
+    "steps": EPISODE_STEPS,
+    "theta0": None,
+    "torque_response": 1.0,
+    "torque_noise": 0.0,
+    "pulses": 0,
+}
 ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: mjcyl.study.robustness says what it costs
 
 
@@ -21,7 +32,9 @@ class Case:
     MODULE:FACTORY with `source_sha256` its file's digest) on `task` and `backend`, the true plant
     NOMINAL with `plant` (name, value) pairs replaced, the sensor's noise and latency. A trained one
     plays `policy` (a file; None: the shipped one) and its sha256; `predict` carries a late reading
-    to now through the nominal model (a Smith predictor)."""
+    to now through the nominal model (a Smith predictor). The scorecard's cases add the episode's
+    `steps`, a start `theta0` other than the task's (None: the task's), and the actuator's
+    disturbance (mjcyl.disturbance: `torque_response`, `torque_noise` [N m], `pulses`)."""
 
     controller: str
     task: str
@@ -35,13 +48,19 @@ class Case:
     predict: bool = False
     seed: int = 0
     source_sha256: str | None = None
+    steps: int = EPISODE_STEPS
+    theta0: float | None = None
+    torque_response: float = 1.0
+    torque_noise: float = 0.0
+    pulses: int = 0
 
     @property
     def key(self) -> str:
         """File-name safe and unique per case: the controller, task and backend, then a digest."""
         what = dataclasses.asdict(self) | ({"grid": ORACLE_GRID} if self.controller == "oracle" else {})
-        if what["source_sha256"] is None:  # ours: the keys they had before anyone's could be played
-            del what["source_sha256"]
+        for name, default in LATER.items():  # at their defaults: the keys cases had before these came
+            if what[name] == default:
+                del what[name]
         digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
         return f"{file_stem(self.controller)}-{self.task}-{self.backend}-{digest}"
 
@@ -54,9 +73,15 @@ class Case:
         return NOMINAL.replace(**dict(self.plant))
 
     def oracle(self) -> Case:
-        """The oracle's case for this one's cylinder: no noise, no latency, no actuator lag."""
+        """The oracle's case for this one's cylinder and start: no noise, no latency, no actuator lag,
+        no disturbance."""
         plant = tuple((name, value) for name, value in self.plant if name != "actuator_lag")
-        return Case("oracle", self.task, self.backend, plant)
+        return Case("oracle", self.task, self.backend, plant, steps=self.steps, theta0=self.theta0)
+
+    def disturbance(self) -> Disturbance | None:
+        """The actuator's disturbance, None where it has none."""
+        disturbance = Disturbance(self.torque_response, self.torque_noise, self.pulses)
+        return None if disturbance == Disturbance() else disturbance
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcyl.files import json_default, no_constant, read_npz, write_atomic
+from mjcyl.metrics import METRIC_NAMES
 from mjcyl.study.cases import Case  # the robustness study stores its cases here too
 from mjcyl.study.grid import BACKENDS, Cell
 
@@ -42,6 +43,10 @@ EVALUATION_FIELDS = {
 }
 TRAINING_FIELDS = {"config": (str,), "best": (dict, type(None)), "criterion": (dict, type(None)), "curve": (dict,)}
 CASE_FIELDS = {"success": (bool,), "ise": NUMBER, "settling_time": MAYBE_NUMBER}  # mjcyl.study.robustness's cases
+# a case's whole metrics (mjcyl.metrics), in the cases stored since the scorecard came
+METRIC_FIELDS: dict[str, tuple[type, ...]] = {
+    name: MAYBE_NUMBER if name == "settling_time" else NUMBER for name in METRIC_NAMES
+}
 RUN_FIELDS = {
     "started": (str,),
     "wall_s": NUMBER,
@@ -175,6 +180,8 @@ def _read_cell(path: Path, cell: Cell | None, trajectories: bool) -> dict:
         _check_study_record(record, stored)
     else:
         _check_fields(record, CASE_FIELDS, "record")
+        if "metrics" in record:
+            _check_fields(record["metrics"], METRIC_FIELDS, "metrics")
     if trajectories:
         evaluations = record["evaluations"] if isinstance(stored, Cell) else {}  # a Case has none
         record["trajectories"] = _read_trajectories(path.with_suffix(".npz"), evaluations)

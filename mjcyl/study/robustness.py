@@ -59,41 +59,46 @@ UNITS = {
     "sigma_theta": "rad",
     "latency": "steps",
     "actuator_lag": "s",
+    "torque_response": "",
+    "torque_noise": "N m",
 }
 
 
 def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
-    from mjcyl.control import Controller, Design, DPController
+    from mjcyl.control import Controller, DPController
     from mjcyl.control.dp import cached_solve
     from mjcyl.control.estimator import Estimated, torque_of
-    from mjcyl.control.factory import build, native_action_type, resolve
-    from mjcyl.control.shipped import ALGORITHMS
+    from mjcyl.control.factory import native_action_type
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
     from mjcyl.wrappers import sensed
 
-    if case.controller in ALGORITHMS:  # a network: one thread, as the pool runs cases side by side
-        import torch
-
-        torch.set_num_threads(1)
     controller: Controller
     if case.controller == "oracle":
         plant = case.true_plant()  # an oracle's case holds no lag: Case.oracle()
-        env = EllipticCylinderEnv(task=case.task, backend=case.backend, plant=plant)
+        env = EllipticCylinderEnv(
+            task=case.task, backend=case.backend, plant=plant, episode_steps=case.steps, theta0=case.theta0
+        )
         solution = cached_solve(plant, env.theta0, env.theta_ref, shape=ORACLE_GRID, progress=False)
         controller = DPController(solution, plant)
         traj = rollout(env, controller)
     else:
         action_type = native_action_type(case.controller)
-        factory = resolve(case.controller, policy=case.policy, progress=False)
-        controller = build(factory, Design(TASKS[case.task], NOMINAL, action_type))
+        controller = designed(case, action_type)
         if case.predict and case.latency:
             controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
         env = EllipticCylinderEnv(
-            task=case.task, backend=case.backend, plant=case.true_plant(), action_type=action_type
+            task=case.task,
+            backend=case.backend,
+            plant=case.true_plant(),
+            action_type=action_type,
+            episode_steps=case.steps,
+            disturbance=case.disturbance(),
+            theta0=case.theta0,
         )
-        traj = rollout(sensed(env, (case.sigma_theta, case.sigma_omega), case.latency), controller, seed=case.seed)
+        sensor = sensed(env, (case.sigma_theta, case.sigma_omega), case.latency)
+        traj = rollout(sensor, controller, seed=case.seed, tau_limit=NOMINAL.tau_max)  # what it was designed for
     metrics = traj.metrics()
     whole = len(traj.theta) == env.episode_steps + 1 and not traj.diverged and traj.broke is None
     settled = metrics["settling_time"]
@@ -105,11 +110,70 @@ def run_case(case: Case) -> dict:
         "settling_time": settled,
         "error_band": metrics["error_band"],
         "torque_variation": metrics["torque_variation"],
+        "metrics": metrics,
+        "act_ms": 1e3 * float(np.median(traj.act_seconds)) if traj.act_seconds.size else None,
         "steps": len(traj.tau),
         "broke": traj.broke,
         "diverged": traj.diverged,
         "failed": traj.failed,
         "trajectories": {},
+    }
+
+
+_DESIGNED: dict[tuple, object] = {}  # a worker's controllers, by what they were designed from
+KEEP_DESIGNED = 8  # of them at most: a scorecard's random starts are 20 designs a task, played in turn
+
+
+def designed(case: Case, action_type: str):
+    """The case's controller, designed for the nominal cylinder and the case's start: made once per
+    worker and design (a TVLQR plans, a DP solves, a policy loads), and reset by each rollout."""
+    from mjcyl.control import Design
+    from mjcyl.control.factory import build, resolve
+    from mjcyl.control.shipped import ALGORITHMS
+
+    task = TASKS[case.task] if case.theta0 is None else TASKS[case.task]._replace(theta0=case.theta0)
+    what = (case.controller, case.policy, case.policy_sha256, case.source_sha256, task, action_type)
+    if what not in _DESIGNED:
+        if case.controller in ALGORITHMS:  # a network: one thread, as the pool runs cases side by side
+            import torch
+
+            torch.set_num_threads(1)
+        factory = resolve(case.controller, policy=case.policy, progress=False)
+        if len(_DESIGNED) >= KEEP_DESIGNED:
+            del _DESIGNED[next(iter(_DESIGNED))]  # the oldest
+        _DESIGNED[what] = build(factory, Design(task, NOMINAL, action_type))
+    return _DESIGNED[what]
+
+
+def designed_for(controller: str, task: str, policy: str | Path | None) -> dict[str, str | bool | None]:
+    """The fields every case of a controller on a task shares: the controller (anyone's by its absolute
+    path, found and built once here rather than in each worker), the policy it plays (a trained one's
+    shipped file where none is named, so that its digest is in the key) and the digests."""
+    if not is_valid(controller):
+        raise ValueError(f"unknown controller {controller!r}; valid: {list(OURS)}, or MODULE:FACTORY")
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
+    from mjcyl.control.shipped import ALGORITHMS, CONTINUOUS, shipped_policy
+
+    if policy is not None and controller not in ALGORITHMS:
+        raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")
+    if policy == "robust" and controller != "dqn":
+        raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
+    if policy == "robust" or (policy is None and controller in CONTINUOUS):
+        policy = shipped_policy(task, "robust" if policy else controller)
+    if policy is not None and not Path(policy).is_file():
+        raise FileNotFoundError(f"policy file {str(policy)!r} not found")
+    if is_import_path(controller):
+        from mjcyl.control import Design
+        from mjcyl.control.factory import build, load_factory, native_action_type
+
+        controller = absolute(controller)
+        build(load_factory(controller), Design(TASKS[task], NOMINAL, native_action_type(controller)))
+    return {
+        "controller": controller,
+        "policy": None if policy is None else str(policy),
+        "policy_sha256": policy_digest(policy),
+        "source_sha256": source_sha256(controller),
     }
 
 
@@ -123,6 +187,10 @@ def sweep_case(controller: str, task: str, backend: str, axis: str, value: float
         return Case(controller, task, backend, sigma_theta=value, sigma_omega=SIGMA_OMEGA_PER_THETA * value, **common)
     if axis == "latency":
         return Case(controller, task, backend, latency=int(value), **common)
+    if axis == "torque_response":
+        return Case(controller, task, backend, torque_response=float(value), **common)
+    if axis == "torque_noise":
+        return Case(controller, task, backend, torque_noise=float(value), **common)
     plant = ((axis, float(value)),) if value != getattr(NOMINAL, axis) else ()  # nominal: the same case as others
     return Case(controller, task, backend, plant=plant, **common)
 
@@ -166,32 +234,9 @@ def robustness(
     from mjcyl.study.cells import load_cell
     from mjcyl.study.executors import run_cells
 
-    if not is_valid(controller):
-        raise ValueError(f"unknown controller {controller!r}; valid: {list(OURS)}, or MODULE:FACTORY")
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
-    from mjcyl.control.shipped import ALGORITHMS, CONTINUOUS, shipped_policy
-
-    if policy is not None and controller not in ALGORITHMS:
-        raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")
-    if policy == "robust" and controller != "dqn":
-        raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
-    if policy == "robust" or (policy is None and controller in CONTINUOUS):
-        policy = shipped_policy(task, "robust" if policy else controller)  # named, so its digest is in the key
-    if policy is not None and not Path(policy).is_file():
-        raise FileNotFoundError(f"policy file {str(policy)!r} not found")
+    common = designed_for(controller, task, policy)
+    controller = str(common.pop("controller"))
     sweeps = SWEEPS if sweeps is None else sweeps
-    if is_import_path(controller):  # found now, not in each worker; by its absolute path, for them
-        from mjcyl.control import Design
-        from mjcyl.control.factory import build, load_factory, native_action_type
-
-        controller = absolute(controller)
-        build(load_factory(controller), Design(TASKS[task], NOMINAL, native_action_type(controller)))
-    common: dict[str, str | bool | None] = {
-        "policy": None if policy is None else str(policy),
-        "policy_sha256": policy_digest(policy),
-        "source_sha256": source_sha256(controller),
-    }
     common["predict"] = predict
     points = [
         (axis, value, sweep_case(controller, task, backend, axis, value, **common))
@@ -291,7 +336,7 @@ def _labels(points: list[tuple[str, float, Case]], lab_run: list[Case]) -> dict[
     """What each case is, for the progress bar: its sweep point or lab cylinder, and the oracles' too."""
     labels: dict[str, str] = {}
     for axis, value, case in points:
-        nominal = not case.plant and not case.sigma_theta and not case.latency
+        nominal = not case.plant and not case.sigma_theta and not case.latency and case.disturbance() is None
         labels.setdefault(case.key, "nominal" if nominal else f"{axis} {value:g} {UNITS[axis]}")
     for i, case in enumerate(lab_run):
         labels[case.key] = f"lab cylinder {i}"
