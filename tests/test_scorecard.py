@@ -103,6 +103,7 @@ def test_a_foreign_controller_gets_a_whole_scorecard_and_a_misbehaving_one_fails
     assert not any(late["axes"]["torque_response"]["success"]) and late["nominal"]["success"] is False
     assert late["failures"] and all("returned nan" in f for f in late["failures"])
     assert late["parts"]["optimality"] < 0.1 and math.isfinite(late["nominal"]["ise_ratio"])
+    assert late["parts"]["smoothness"] == 0.0  # a torque that never moved, but no swing-up: no credit
 
 
 def made_up(label: str, backend: str, part: float, standard: bool = True) -> dict:

@@ -261,6 +261,18 @@ def fraction(text: str) -> float:
 EXECUTORS = ("local", "ray")  # mjcyl.study.EXECUTORS
 
 
+def add_lab_size(parser: argparse.ArgumentParser, zero: str) -> None:
+    """--lab-size: how many of the lab set's 100 cylinders a study plays (`zero`: what 0 means there)."""
+    parser.add_argument(
+        "--lab-size",
+        type=int,
+        choices=range(101),
+        default=100,
+        metavar="N",
+        help=f"play the first N of the lab set's 100 cylinders (default all; 0: {zero})",
+    )
+
+
 def add_executor_options(parser: argparse.ArgumentParser, what: str) -> None:
     """Where a study's units of work run: how many at once, and on which executor."""
     parser.add_argument(

@@ -10,6 +10,7 @@ from mjcyl.commands.options import (
     CREATES,
     STUDY_BACKEND,
     add_executor_options,
+    add_lab_size,
     controller_help,
     controller_spec,
     folder,
@@ -75,14 +76,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="carry each late reading to now through the nominal model (a Smith predictor) before the controller",
     )
-    rb.add_argument(
-        "--lab-size",
-        type=int,
-        choices=range(101),
-        default=100,
-        metavar="N",
-        help="play the first N of the lab set's 100 cylinders (default all; 0: the sweeps only)",
-    )
+    add_lab_size(rb, "the sweeps only")
     rb.add_argument(
         "--axes",
         nargs="+",

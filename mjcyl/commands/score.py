@@ -9,6 +9,7 @@ from mjcyl.commands.options import (
     CREATES,
     STUDY_BACKEND,
     add_executor_options,
+    add_lab_size,
     controller_help,
     controller_spec,
     folder,
@@ -91,14 +92,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"random torque-pulse profiles (default {PROFILES})",
     )
-    sc.add_argument(
-        "--lab-size",
-        type=int,
-        choices=range(101),
-        default=100,
-        metavar="N",
-        help="the first N of the lab set's cylinders (default all 100)",
-    )
+    add_lab_size(sc, "none")
     sc.add_argument(
         "--resets",
         type=int,

@@ -213,7 +213,8 @@ PROTOCOL = [
     "",
     "Each case has its oracle, the DP solved for that case's cylinder and start with a perfect sensor and "
     "actuator. The parts, each the mean over the tasks: optimality = min(1, oracle ISE / ISE) of the nominal "
-    "episode; smoothness = max(0, 1 − std(Δτ)/τ_max) of the nominal episode (RealAIGym's); robustness = the "
+    "episode; smoothness = max(0, 1 − std(Δτ)/τ_max) of the nominal episode (RealAIGym's; 0 if it fails); "
+    "robustness = the "
     "success share averaged over the axes and the pulses; lab and resets = their success shares. The weights "
     "are chosen: how close to the optimum and how robust weigh most, the lab set next. Each scorecard (a "
     "controller's name above) has every figure behind its row, the CAPS smoothness and the peak torque too.",

@@ -23,7 +23,8 @@ mean over the tasks:
 - optimality: min(1, oracle ISE / ISE) of the nominal episode (above 1 where the coarse oracle is
   beaten, which its grid allows by a few per cent);
 - smoothness: max(0, 1 − std(Δτ) / τ_max) of the nominal episode (RealAIGym's smoothness: a
-  bang-bang swing-up switching every other step scores 0, a smooth one close to 1);
+  bang-bang swing-up switching every other step scores 0, a smooth one close to 1), 0 where that
+  episode is no success (as RealAIGym scores a failed swing-up);
 - robustness: the success share, averaged over the axes (the pulses one of them);
 - lab: the lab set's success share;
 - resets: the random resets' success share.
@@ -256,7 +257,7 @@ def task_scorecard(cases: dict[str, list], results: dict[str, dict]) -> dict:
     failures = sorted({r["failed"] for r in [row(c) for c in _cases(cases)] if r["failed"]})
     parts = {
         "optimality": min(1.0, 1.0 / ratio),
-        "smoothness": max(0.0, 1.0 - metrics.get("torque_step_std", 1.0)),
+        "smoothness": max(0.0, 1.0 - metrics.get("torque_step_std", 1.0)) if nominal["success"] else 0.0,
         "robustness": float(np.mean([entry["share"] for entry in axes.values()])) if axes else 1.0,
         "lab": _share(lab),
         "resets": _share(resets),
@@ -444,14 +445,16 @@ def figure(card: dict, path: Path) -> Path | None:
         for task in tasks:
             entry = card["tasks"][task]["axes"][axis]
             x, y = np.array(entry["values"]), np.array(entry["ise_ratio"])
-            ok = np.array(entry["success"])
-            (line,) = panel.plot(x, y, lw=1, marker=".", ms=3, label=task)
-            panel.plot(x[~ok], y[~ok], ls="none", marker="x", color=line.get_color(), ms=6)
-        panel.set_yscale("log")
-        panel.set_title(
-            axis + (f" [{card['tasks'][tasks[0]]['axes'][axis]['unit']}]" if axis != "pulses" else ""), fontsize=9
-        )
+            ok = np.array(entry["success"], dtype=bool)
+            style = {"ls": "none"} if axis == "pulses" else {"lw": 1}  # profiles have no order
+            (line,) = panel.plot(x, y, marker=".", ms=4, label=task, **style)
+            panel.plot(x[~ok], y[~ok], ls="none", marker="x", color=line.get_color(), ms=7)
+        unit = card["tasks"][tasks[0]]["axes"][axis]["unit"]
+        panel.set_title(f"{axis} [{unit}]" if unit else axis, fontsize=9)
+        panel.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         panel.tick_params(labelsize=7)
+        low, high = panel.get_ylim()
+        panel.set_ylim(min(1.0, low), high + 0.08 * (high - min(1.0, low)))  # the oracle's 1 in view, and the top
     for panel in list(grid.flat)[len(axes) :]:
         panel.axis("off")
     grid.flat[0].set_ylabel("ISE / oracle")
