@@ -173,3 +173,35 @@ def test_a_hostile_scorecard_is_refused_with_its_name(tmp_path, capsys, text, sa
     err = capsys.readouterr().err
     assert says in err and "bad" in err
     assert not (tmp_path / "docs" / "leaderboard.md").exists()
+
+
+PICKY = '''
+from mjcyl.control import Controller, Design, Reading
+
+
+class Zero(Controller):
+    def act(self, r: Reading) -> float:
+        return 0.0
+
+
+def make(design: Design) -> Zero:
+    if design.task.theta0 != 0.0:
+        raise RuntimeError("no plan from there")
+    return Zero()
+'''
+
+
+def test_a_controller_that_cannot_be_designed_for_a_start_fails_that_case(tmp_path):
+    (tmp_path / "picky.py").write_text(PICKY)
+    from mjcyl.controller_names import source_sha256
+    from mjcyl.study.cases import Case
+
+    spec = f"{tmp_path / 'picky.py'}:make"
+    case = Case(spec, "h2v", "analytic", theta0=0.2, steps=100, source_sha256=source_sha256(spec))
+    result = run_case(case)
+    assert result["failed"].startswith("at its design: ") and "no plan from there" in result["failed"]
+    assert result["success"] is False and result["steps"] == 0
+    # the start's sample, and charged as standing there for the whole episode's 101: (pi/2 - 0.2)^2 x 0.01 s x 102
+    assert result["ise"] == pytest.approx((math.pi / 2 - 0.2) ** 2 * 0.01 * 102)
+    played = run_case(Case(spec, "h2v", "analytic", steps=100, source_sha256=source_sha256(spec)))
+    assert played["failed"] is None and played["steps"] == 100

@@ -72,6 +72,7 @@ def run_case(case: Case) -> dict:
     from mjcyl.control.factory import native_action_type
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
+    from mjcyl.trajectory import Trajectory
     from mjcyl.wrappers import sensed
 
     controller: Controller
@@ -85,9 +86,6 @@ def run_case(case: Case) -> dict:
         traj = rollout(env, controller)
     else:
         action_type = native_action_type(case.controller)
-        controller = designed(case, action_type)
-        if case.predict and case.latency:
-            controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
         env = EllipticCylinderEnv(
             task=case.task,
             backend=case.backend,
@@ -97,8 +95,27 @@ def run_case(case: Case) -> dict:
             disturbance=case.disturbance(),
             theta0=case.theta0,
         )
-        sensor = sensed(env, (case.sigma_theta, case.sigma_omega), case.latency)
-        traj = rollout(sensor, controller, seed=case.seed, tau_limit=NOMINAL.tau_max)  # what it was designed for
+        try:
+            controller = designed(case, action_type)
+        except (ValueError, RuntimeError) as error:  # none for this case's start (a TVLQR with no plan): failed
+            traj = Trajectory(
+                t=np.zeros(1),
+                theta=np.array([env.theta0]),
+                omega=np.zeros(1),
+                tau=np.zeros(0),
+                x=np.zeros(1),
+                z=np.zeros(1),
+                theta_ref=env.theta_ref,
+                theta0=env.theta0,
+                tau_max=env.tau_max,
+                episode_steps=env.episode_steps,
+                failed=f"at its design: {error}",
+            )  # charged as standing at the start throughout (mjcyl.metrics)
+        else:
+            if case.predict and case.latency:
+                controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
+            sensor = sensed(env, (case.sigma_theta, case.sigma_omega), case.latency)
+            traj = rollout(sensor, controller, seed=case.seed, tau_limit=NOMINAL.tau_max)  # what it was designed for
     metrics = traj.metrics()
     whole = len(traj.theta) == env.episode_steps + 1 and not traj.diverged and traj.broke is None
     settled = metrics["settling_time"]
