@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcyl.control.base import Design
+from mjcyl.control.base import Controller, Design
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
 from mjcyl.control.factory import build, native_action_type, resolve
 from mjcyl.control.shipped import ALGORITHMS, policies_folder
@@ -60,21 +60,14 @@ def evaluate(
     acts on the delayed reading carried to now through the plant's map under the torques commanded
     since (a Smith predictor). The DP takes `levels` torque levels (more than 3 play continuous
     torques). The metrics are on the true state."""
-    factory = resolve(controller, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels)
-    native = "continuous" if controller == "dp" and levels != 3 else native_action_type(controller)
-    action_type = action_type or native
-    env = EllipticCylinderEnv(action_type=action_type, **env_kwargs)
-    policy_controller = build(factory, Design.of(env))
+    env, policy_controller = designed(
+        controller, policy, action_type, progress, trust_policy, sensor_noise, latency, angle_only, predict, levels,
+        **env_kwargs,
+    )  # fmt: skip
+    action_type = env.action_type
     sensed = with_sensor(env, sensor_noise, latency)
-    estimator = None
     if angle_only:
         sensed = AngleOnly(sensed)
-        sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
-        estimator = KalmanEstimator(env.plant, sigma)
-    if angle_only or predict:
-        policy_controller = Estimated(
-            policy_controller, torque_of(env.plant, env.action_type), env.plant, estimator, latency if predict else 0
-        )
     traj = rollout(sensed, policy_controller, seed=seed)
     result = {
         "controller": controller,
@@ -105,6 +98,36 @@ def evaluate(
         assert isinstance(trained, DQNController | ActorController)  # make_controller: load_policy's, for these
         result["policy"] = str(trained.path)
     return result, traj
+
+
+def designed(
+    controller: str,
+    policy: str | Path | None = None,
+    action_type: str | None = None,
+    progress: bool = True,
+    trust_policy: bool = False,
+    sensor_noise: tuple[float, float] | None = None,
+    latency: int = 0,
+    angle_only: bool = False,
+    predict: bool = False,
+    levels: int = 3,
+    **env_kwargs,
+) -> tuple[EllipticCylinderEnv, Controller]:
+    """The env (without its sensor) and the controller that `evaluate` plays in it: designed for the
+    env's plant, with the estimator or predictor that the sensor options ask for (see evaluate)."""
+    factory = resolve(controller, policy=policy, progress=progress, trust_policy=trust_policy, levels=levels)
+    native = "continuous" if controller == "dp" and levels != 3 else native_action_type(controller)
+    env = EllipticCylinderEnv(action_type=action_type or native, **env_kwargs)
+    policy_controller = build(factory, Design.of(env))
+    estimator = None
+    if angle_only:
+        sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
+        estimator = KalmanEstimator(env.plant, sigma)
+    if angle_only or predict:
+        policy_controller = Estimated(
+            policy_controller, torque_of(env.plant, env.action_type), env.plant, estimator, latency if predict else 0
+        )
+    return env, policy_controller
 
 
 def as_printed(result: dict) -> dict:
