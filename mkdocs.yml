@@ -30,12 +30,18 @@ markdown_extensions:
       check_paths: true
   - pymdownx.highlight
   - pymdownx.superfences
+  - md_in_html  # the leaderboard's tables sit in <div class="sortable" markdown>
+extra_javascript:
+  - javascripts/sortable.js
 not_in_nav: |
   reproduce-quick/report.md
   reproduce-tables/report.md
+  leaderboard/scorecards/
 exclude_docs: |
   recipe-check/
   mpc/
+  export/
+  realtime/
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -50,6 +56,9 @@ nav:
   - Recipes, trained again: recipe-check.md
   - Training studies: training.md
   - Robustness: robustness.md
+  - Leaderboard: leaderboard.md
+  - Export to a board: export.md
+  - On the bench: bench.md
   - Reproducing the paper: reproduce.md
   - Validation: validation.md
   - Files from others: safety.md

@@ -87,7 +87,7 @@ def main() -> None:
     size = max(net.parameter_bytes for _, net, _, _ in rows) / 1024
     width = max(max(w.shape[0] for w, _, _ in net.layers) for _, net, _, _ in rows)
     print()
-    print(f"On paper, the largest of them ({macs:,} multiply-accumulates, {size:.0f} kB of float32 weights in flash, ")
+    print(f"On paper, the largest of them ({macs:,} multiply-accumulates, {size:.0f} kB of float32 weights in flash,")
     print(f"{2 * 4 * width / 1024:.0f} kB of RAM for the two activation buffers) at 100 Hz:")
     print()
     print("| board | cycles per MAC (assumed) | one inference | share of the 10 ms period |")

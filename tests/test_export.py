@@ -29,12 +29,19 @@ TAU_MAX = NOMINAL.tau_max
 CONTINUOUS_GAP = 4e-6
 
 
-def forms(net: export.Network, folder: Path, stem: str) -> dict[str, Path]:
-    return {
+def assert_forms_agree(net: export.Network, reference: np.ndarray, obs: np.ndarray, folder: Path, stem: str) -> None:
+    """Each form written and played on obs: a DQN's every action, the others' torques to CONTINUOUS_GAP."""
+    written = {
         "onnx": export.to_onnx(net, folder / f"{stem}.onnx"),
         "numpy": export.to_numpy(net, folder, stem)[0],
         "c": export.to_c(net, folder / f"{stem}.h"),
     }
+    for form, path in written.items():
+        mine = export.runner(form, net, path)(obs)
+        if net.output == "argmax":
+            assert np.array_equal(mine, reference), form
+        else:
+            assert np.max(np.abs(mine - reference)) < CONTINUOUS_GAP, form
 
 
 @pytest.mark.parametrize(("task", "variant"), [("h2v", None), ("v2v", "td3"), ("h2h", "robust")])
@@ -44,14 +51,9 @@ def test_each_form_plays_a_shipped_policy_as_mjcyl_does(tmp_path, task, variant)
     obs = export.check_states(net, TASKS[task].theta0, TASKS[task].theta_ref, 16.6)
     reference = policy_actions(model, obs)
     assert net.inputs == (4 if variant == "robust" else 3)  # the robust DQN takes its last action
-    for form, path in forms(net, tmp_path, task).items():
-        mine = export.runner(form, net, path)(obs)
-        if net.output == "argmax":
-            assert np.array_equal(mine, reference), form
-        else:
-            assert np.max(np.abs(mine - reference)) < CONTINUOUS_GAP, form
-            assert np.max(np.abs(reference)) > 0.9  # the states reach saturation and the hold both
-            assert np.min(np.abs(reference)) < 0.05
+    assert_forms_agree(net, reference, obs, tmp_path, task)
+    if net.output != "argmax":  # the states reach saturation and the hold both
+        assert np.max(np.abs(reference)) > 0.9 and np.min(np.abs(reference)) < 0.05
     onnx_torque = export.run_onnx(tmp_path / f"{task}.onnx", obs)[1]
     assert onnx_torque == pytest.approx(export.torques(net, reference), abs=CONTINUOUS_GAP * TAU_MAX)
 
@@ -85,13 +87,7 @@ def test_every_algorithm_and_activation_exports(tmp_path, algo, activation):
     model = read_policy(saved(tmp_path, algo, activation))
     net = export.network(model, TAU_MAX)
     obs = export.check_states(net, 0.0, math.pi / 2, 16.6, n=2000)
-    reference = policy_actions(model, obs)
-    for form, path in forms(net, tmp_path, algo).items():
-        mine = export.runner(form, net, path)(obs)
-        if net.output == "argmax":
-            assert np.array_equal(mine, reference), form
-        else:
-            assert np.max(np.abs(mine - reference)) < CONTINUOUS_GAP, form
+    assert_forms_agree(net, policy_actions(model, obs), obs, tmp_path, algo)
 
 
 class Exported(Controller):

@@ -175,7 +175,7 @@ def test_a_hostile_scorecard_is_refused_with_its_name(tmp_path, capsys, text, sa
     assert not (tmp_path / "docs" / "leaderboard.md").exists()
 
 
-PICKY = '''
+PICKY = """
 from mjcyl.control import Controller, Design, Reading
 
 
@@ -188,7 +188,7 @@ def make(design: Design) -> Zero:
     if design.task.theta0 != 0.0:
         raise RuntimeError("no plan from there")
     return Zero()
-'''
+"""
 
 
 def test_a_controller_that_cannot_be_designed_for_a_start_fails_that_case(tmp_path):

@@ -304,6 +304,8 @@ def radar(cards: list[dict], path: Path) -> Path:
             ax.plot([*angles, angles[0]], [*values, values[0]], lw=1.2, label=f"{card['label']} {card['score']:.2f}")
         ax.set_xticks(angles, PARTS, fontsize=8)
         ax.set_ylim(0, 1)
+        ax.set_rlabel_position(36)  # between the first two parts, off their labels
+        ax.tick_params(axis="y", labelsize=7)
         ax.set_title(backend, fontsize=10)
         ax.legend(fontsize=7, loc="upper right", bbox_to_anchor=(1.35, 1.1))
     with replacing(Path(path)) as temp:
