@@ -476,7 +476,6 @@ def _float(value: float) -> str:
 
 
 # -- agreement -------------------------------------------------------------------------------------------
-FORMATS = ("onnx", "numpy", "c")
 STATES = 10_000  # states each form is checked on
 
 

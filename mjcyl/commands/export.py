@@ -7,6 +7,8 @@ import sys
 
 from mjcyl.commands.options import CREATES, folder
 
+FORMATS = ("onnx", "numpy", "c")  # mjcyl.export's writers (here: parsing imports neither it nor torch)
+
 
 def run(args: argparse.Namespace) -> int:
     from mjcyl import export
@@ -55,7 +57,6 @@ def run(args: argparse.Namespace) -> int:
 
 def add(sub: argparse._SubParsersAction) -> None:
     from mjcyl.control.shipped import ALGORITHMS
-    from mjcyl.export import FORMATS
     from mjcyl.tasks import TASKS
 
     ex = sub.add_parser(
