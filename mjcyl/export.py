@@ -526,6 +526,10 @@ def _numpy_module(folder: Path):
     return module
 
 
+class NoCompiler(RuntimeError):
+    """No C compiler on the path: the C form is written but cannot be checked here."""
+
+
 class CLibrary:
     """The C header compiled by the system's compiler into a shared library, called through ctypes."""
 
@@ -537,7 +541,7 @@ class CLibrary:
 
         compiler = shutil.which("cc") or shutil.which("gcc")
         if compiler is None:
-            raise RuntimeError("no C compiler (cc or gcc) on the path to check the C form with")
+            raise NoCompiler("no C compiler (cc or gcc) on the path to check the C form with")
         self.folder = Path(tempfile.mkdtemp(prefix="mjcyl-c-"))
         source = self.folder / "call.c"
         source.write_text(

@@ -155,3 +155,10 @@ def test_export_from_the_cli_and_what_it_refuses(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()  # refused before any folder
     assert main(["export", "--controller", "td3", "--policy", str(shipped_policy("h2v")), "--out", str(tmp_path)]) == 2
     assert "holds a DQN policy, not a TD3 one" in capsys.readouterr().err
+
+
+def test_without_a_compiler_the_c_form_is_written_and_said_unchecked(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no cc, no gcc
+    assert main(["export", "--controller", "dqn", "--task", "h2v", "--format", "c", "--out", str(tmp_path)]) == 0
+    assert "not checked: no C compiler (cc or gcc) on the path" in capsys.readouterr().out
+    assert "int mjcyl_policy(" in (tmp_path / "h2v-dqn.h").read_text()

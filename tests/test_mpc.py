@@ -45,10 +45,16 @@ def test_the_mpc_refuses_a_field_and_discrete_actions():
         make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="discrete"))
 
 
+@pytest.fixture(scope="module")
+def v2h_tvlqr() -> tuple[EllipticCylinderEnv, TVLQR]:
+    """The TVLQR for v2h and its env: its plan is IPOPT's 6 s, solved once for the tests below."""
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous")
+    return env, TVLQR(Design.of(env))
+
+
 @pytest.mark.slow
-def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr():
-    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous")
-    controller = TVLQR(Design.of(env))
+def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr(v2h_tvlqr):
+    env, controller = v2h_tvlqr
     x, u = controller.x_plan, controller.u_plan
     assert x[:, 0] == pytest.approx([env.theta0, 0.0]) and x[:, -1] == pytest.approx([env.theta_ref, 0.0], abs=1e-9)
     assert np.all(np.abs(u) <= env.tau_max * (1 + 1e-4))  # IPOPT relaxes bounds a hair; what is played is clipped
@@ -60,9 +66,9 @@ def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr
 
 
 @pytest.mark.slow
-def test_tvlqr_is_within_1_percent_of_the_dp_and_holds_within_1_mrad():
-    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous")
-    traj = rollout(env, make_controller("tvlqr", env))
+def test_tvlqr_is_within_1_percent_of_the_dp_and_holds_within_1_mrad(v2h_tvlqr):
+    env, controller = v2h_tvlqr
+    traj = rollout(env, controller)
     discrete = EllipticCylinderEnv(task="v2h", backend="analytic")
     dp = rollout(discrete, make_controller("dp", discrete, progress=False)).metrics()["ise"]
     metrics = traj.metrics()

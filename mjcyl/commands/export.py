@@ -48,7 +48,11 @@ def run(args: argparse.Namespace) -> int:
             written = export.to_numpy(net, out, stem)[0]
         else:
             written = export.to_c(net, out / f"{stem}.h")
-        play = export.runner(form, net, written)
+        try:
+            play = export.runner(form, net, written)
+        except export.NoCompiler as error:  # the header is the product; the board's compiler builds it
+            print(f"  {form:<6} {written.name:<24} not checked: {error}")
+            continue
         gap = export.difference(net, play(obs), reference)
         print(f"  {form:<6} {written.name:<24} {gap:>10.3g} {export.latency(play, obs):>9.1f} µs")
     print(f"wrote {', '.join(args.format)} to {out.resolve()}", file=sys.stderr)

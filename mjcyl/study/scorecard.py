@@ -231,19 +231,20 @@ def task_scorecard(cases: dict[str, list], results: dict[str, dict]) -> dict:
         r, oracle = results[case.key], results[case.oracle().key]
         return {"success": r["success"], "ise_ratio": r["ise"] / oracle["ise"], "failed": r.get("failed")}
 
-    nominal = results[cases["nominal"][0].key]
+    rows = {case.key: row(case) for case in _cases(cases)}  # each case scored once
+    nominal_case = cases["nominal"][0]
+    nominal, ratio = results[nominal_case.key], rows[nominal_case.key]["ise_ratio"]
     metrics = nominal.get("metrics") or {}
     axes: dict[str, dict] = {}
     for axis, value, case in cases["axes"]:
         entry = axes.setdefault(axis, {"unit": UNITS[axis], "values": [], "success": [], "ise_ratio": []})
-        scored = row(case)
         entry["values"].append(value)
-        entry["success"].append(scored["success"])
-        entry["ise_ratio"].append(scored["ise_ratio"])
+        entry["success"].append(rows[case.key]["success"])
+        entry["ise_ratio"].append(rows[case.key]["ise_ratio"])
     for entry in axes.values():
         entry["share"] = float(np.mean(entry["success"]))
     if cases["pulses"]:
-        pulses = [row(case) for case in cases["pulses"]]
+        pulses = [rows[case.key] for case in cases["pulses"]]
         axes["pulses"] = {
             "unit": "profiles",
             "values": list(range(len(pulses))),
@@ -251,10 +252,9 @@ def task_scorecard(cases: dict[str, list], results: dict[str, dict]) -> dict:
             "ise_ratio": [p["ise_ratio"] for p in pulses],
             "share": float(np.mean([p["success"] for p in pulses])),
         }
-    lab = [row(case) for case in cases["lab"]]
-    resets = [row(case) for case in cases["resets"]]
-    ratio = results[cases["nominal"][0].key]["ise"] / results[cases["nominal"][0].oracle().key]["ise"]
-    failures = sorted({r["failed"] for r in [row(c) for c in _cases(cases)] if r["failed"]})
+    lab = [rows[case.key] for case in cases["lab"]]
+    resets = [rows[case.key] for case in cases["resets"]]
+    failures = sorted({r["failed"] for r in rows.values() if r["failed"]})
     parts = {
         "optimality": min(1.0, 1.0 / ratio),
         "smoothness": max(0.0, 1.0 - metrics.get("torque_step_std", 1.0)) if nominal["success"] else 0.0,
