@@ -102,6 +102,9 @@ class Misbehaving(Controller):
         if self.how == "hangs":
             while True:
                 time.sleep(0.001)
+        if self.how == "computes forever":
+            while True:
+                pass
         return {"nan": float("nan"), "a string": "left", "too much": 1.5 * self.tau_max, "a float": 1.0,
                 "three": 3, "an array": __import__("numpy").zeros(1)}[self.how]
 
@@ -131,13 +134,14 @@ def discrete(design):
         ("too much", "continuous", "returned 0.0015 N m, beyond the torque limit ±0.001 N m"),
         ("a float", "discrete", "a discrete action is 0, 1 or 2"),
         ("three", "discrete", "returned 3: a discrete action is 0, 1 or 2"),
-        ("hangs", "continuous", "took over its budget of 0.05 s for one step"),
+        ("hangs", "continuous", "gave no action within 0.5 s: hung"),  # asleep: the wall clock's guard
+        ("computes forever", "continuous", "used over its budget of 0.05 s of CPU for one step"),
     ],
 )
 def test_a_controller_that_misbehaves_fails_its_episode_at_that_step_with_the_reason(
     tmp_path, how, action_type, reason
 ):
-    if how == "hangs" and threading.current_thread() is not threading.main_thread():
+    if how in ("hangs", "computes forever") and threading.current_thread() is not threading.main_thread():
         pytest.skip("the alarm that stops a hung step needs the main thread")  # pytest-xdist runs tests there
     (tmp_path / "bad.py").write_text(MISBEHAVING)
     env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type=action_type)

@@ -13,10 +13,14 @@ import time
 from collections.abc import Callable, Iterator
 from numbers import Integral, Real
 
-# s: the longest one step may take: against a controller that hangs, not a real-time bound (the
-# control period is 10 ms; the step times are recorded, so whether a controller keeps it is seen).
-# The MPC's solves took up to 4.5 s on a loaded machine (scripts/mpc_study.py: its median 0.28 s there).
+# s of CPU one step may use: against a controller that runs away, not a real-time bound (the control
+# period is 10 ms; the step times are recorded, so whether a controller keeps it is seen). The MPC's
+# solves took up to 4.5 s on a loaded machine (scripts/mpc_study.py: its median 0.28 s there). CPU,
+# not wall time: a scoring worker starved by other work on a shared machine (its wall clock running
+# on while it waits for a core) must not fail a controller that did nothing wrong, and did (2 of 1424
+# robust DQN cases, when a worker was paused).
 STEP_BUDGET = 10.0
+HUNG_FACTOR = 10.0  # a step with no action after this many budgets of wall time hung (asleep, blocked)
 TOLERANCE = 1e-9  # relative: a torque this far over τ_max is rounding, not out of range
 
 
@@ -48,37 +52,49 @@ def checked_action(action: object, action_type: str, tau_max: float, torque: boo
 
 @contextlib.contextmanager
 def timed_calls(budget: float = STEP_BUDGET) -> Iterator[Callable[..., tuple[object, float]]]:
-    """A caller `call(f, *args) -> (f(*args), seconds)` of the controller's methods that turns what the call raises into
-    ControllerFailure, and a call over `budget` seconds too. In the main thread (Unix) an alarm stops
-    a call that runs past it; elsewhere it is judged when it returns."""
-    alarm = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    """A caller `call(f, *args) -> (f(*args), seconds)` of the controller's methods that turns what the call
+    raises into ControllerFailure, and a call over `budget` seconds of CPU (the process's), or with no
+    answer after HUNG_FACTOR x `budget` of wall time, too. In the main thread (Unix) timers stop a
+    call that runs past either; elsewhere it is judged when it returns. `seconds` is the wall time."""
+    timers = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    hung = HUNG_FACTOR * budget
 
-    def overrun(signum, frame):
-        raise _Overrun
+    def over_cpu(signum, frame):
+        raise _Overrun(f"used over its budget of {budget:g} s of CPU for one step")
+
+    def over_wall(signum, frame):
+        raise _Overrun(f"gave no action within {hung:g} s: hung")
+
+    def arm(cpu: float, wall: float) -> None:
+        signal.setitimer(signal.ITIMER_PROF, cpu)
+        signal.setitimer(signal.ITIMER_REAL, wall)
 
     def call(f: Callable, *args: object) -> tuple[object, float]:
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         try:
-            if alarm:
-                signal.setitimer(signal.ITIMER_REAL, budget)
+            if timers:
+                arm(budget, hung)
             try:
                 action = f(*args)
             finally:
-                if alarm:
-                    signal.setitimer(signal.ITIMER_REAL, 0.0)
-        except _Overrun:
-            raise ControllerFailure(f"took over its budget of {budget:g} s for one step") from None
+                if timers:
+                    arm(0.0, 0.0)
+        except _Overrun as overrun:
+            raise ControllerFailure(str(overrun)) from None
         except Exception as error:  # the controller's own: reported as the case's failure, not raised on
             raise ControllerFailure(f"raised {type(error).__name__}: {error}") from error
-        seconds = time.perf_counter() - start
-        if seconds > budget:
-            raise ControllerFailure(f"took {seconds:.3g} s for one step, over its budget of {budget:g} s")
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+        if cpu > budget:
+            raise ControllerFailure(f"used {cpu:.3g} s of CPU for one step, over its budget of {budget:g} s")
+        if seconds > hung:
+            raise ControllerFailure(f"took {seconds:.3g} s for one step: hung (over {hung:g} s)")
         return action, seconds
 
-    previous = signal.signal(signal.SIGALRM, overrun) if alarm else None
+    previous = (signal.signal(signal.SIGPROF, over_cpu), signal.signal(signal.SIGALRM, over_wall)) if timers else None
     try:
         yield call
     finally:
-        if alarm:
-            signal.setitimer(signal.ITIMER_REAL, 0.0)
-            signal.signal(signal.SIGALRM, previous)
+        if timers and previous is not None:
+            arm(0.0, 0.0)
+            signal.signal(signal.SIGPROF, previous[0])
+            signal.signal(signal.SIGALRM, previous[1])
