@@ -1,6 +1,7 @@
 """The CLI: the demo, clear errors, output locations checked first, and help that gives the defaults."""
 
 import argparse
+import math
 
 import pytest
 from conftest import cli
@@ -111,6 +112,21 @@ def test_evaluate_takes_the_realism_options():
     text = table({**result, "actuation": "field", "magnet_angle": 0.5})
     assert "plant: actuation field, viscous 3e-05 N m s/rad, rolling_resistance 0.0001 m, friction 0.8" in text
     assert "actuator_lag 0.005 s, magnet_angle 0.5 rad" in text
+
+
+def test_evaluate_takes_any_start_and_target():
+    """SU from the h2v start to a target a revolution on (π/2 + 2π, the major axis: unstable), and from
+    another start back to rest on the minor axis: each settles where it was told, the truth says."""
+    import json
+
+    for start, target in ((None, math.pi / 2 + 2 * math.pi), (0.4, -math.pi)):
+        given = [*(["--theta0", str(start)] if start is not None else []), "--theta-ref", str(target)]
+        out = cli("evaluate", "--controller", "su", "--task", "h2v", "--backend", "analytic", "--json", *given)
+        assert out.returncode == 0, out.stderr
+        result = json.loads(out.stdout)
+        assert result["theta_ref"] == target and result["theta0"] == (start if start is not None else 0.0)
+        assert result["settling_time"] is not None and result["error_band"] < 0.02, result
+    assert cli("evaluate", "--controller", "su", "--theta-ref", "1e9").returncode == 2  # past |θ| ≤ 32π
 
 
 @pytest.mark.parametrize(

@@ -184,6 +184,13 @@ def add_episode_options(parser: argparse.ArgumentParser) -> None:
         "three actions; more play continuous torques): what a finer actuator could reach",
     )
     parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
+    parser.add_argument(
+        "--theta0", type=float, metavar="RAD", help="start at this angle, at rest, instead of the task's (|θ| ≤ 32π)"
+    )
+    parser.add_argument(
+        "--theta-ref", type=float, metavar="RAD",
+        help="the target angle instead of the task's (π/2 + kπ: on the major axis, unstable; kπ: stable)",
+    )  # fmt: skip
     parser.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help=PLAYING_BACKEND)
     add_cylinder_options(parser)
     parser.add_argument(
@@ -294,6 +301,8 @@ def episode(args: argparse.Namespace):
     return evaluate(
         args.controller,
         task=args.task,
+        theta0=args.theta0,
+        theta_ref=args.theta_ref,
         backend=args.backend,
         policy=args.policy,
         action_type=args.action_type,

@@ -16,7 +16,8 @@ def run(args: argparse.Namespace) -> int:
     from mjcyl.timing import CONTROL_DT
 
     steps = round(args.duration / CONTROL_DT)
-    env_kwargs = {"task": args.task, "backend": args.backend, **plant_values(args)}
+    env_kwargs = {"task": args.task, "theta0": args.theta0, "theta_ref": args.theta_ref, "backend": args.backend}
+    env_kwargs.update(plant_values(args))
     sensor = {"sensor_noise": args.sensor_noise, "latency": args.latency, "angle_only": args.angle_only}
     env, controller = designed(
         args.controller, args.policy, args.action_type, not args.json, args.trust_policy, predict=args.predict,
