@@ -42,6 +42,7 @@ exclude_docs: |
   mpc/
   export/
   realtime/
+  mujoco-vec/
 nav:
   - Home: index.md
   - Getting started: getting-started.md

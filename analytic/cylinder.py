@@ -82,6 +82,7 @@ class EllipticCylinder:
     b: float
     g: float = 9.81
     _fourier: np.ndarray = field(init=False, repr=False, compare=False)
+    _series: tuple = field(init=False, repr=False, compare=False)  # ∫h's k and weights c_k / 2k, made once
     _k: tuple = field(init=False, repr=False, compare=False)  # constants of the right-hand side
 
     def __post_init__(self) -> None:
@@ -95,7 +96,10 @@ class EllipticCylinder:
                 f"a/b must be at most {MAX_ASPECT:g} (a flatter ellipse is a plate, whose shape 1 ms steps do not "
                 f"follow), got a/b = {a / b:.4g} (a={a}, b={b})"
             )
-        object.__setattr__(self, "_fourier", self._height_fourier_coefficients())
+        fourier = self._height_fourier_coefficients()
+        orders = np.arange(1, len(fourier))
+        object.__setattr__(self, "_fourier", fourier)
+        object.__setattr__(self, "_series", (orders, fourier[1:] / (2.0 * orders)))
         a2, b2, m = self.a**2, self.b**2, self.mass
         k = (a2, b2, m * a2, m * b2, m * self.g * (a2 - b2), m * a2 * b2 * (a2 - b2), self.inertia_center)
         object.__setattr__(self, "_k", k)
@@ -125,7 +129,7 @@ class EllipticCylinder:
         h is even and π-periodic, so ∫h = c₀θ + Σ c_k sin(2kθ)/(2k) with c_k its cosine series,
         computed once by FFT; the series converges geometrically, like ((a − b)/(a + b))^k.
         """
-        return self._height_integral(theta) - self._height_integral(theta0)
+        return self.height_integral(theta) - self.height_integral(theta0)
 
     def _height_fourier_coefficients(self) -> np.ndarray:
         q = (self.a - self.b) / (self.a + self.b)
@@ -136,10 +140,11 @@ class EllipticCylinder:
         c[1:] *= 2.0
         return c[: n_terms + 1]
 
-    def _height_integral(self, theta: ArrayLike) -> ArrayLike:
+    def height_integral(self, theta: ArrayLike) -> ArrayLike:
+        """∫ h dθ from 0 to θ [m] (see rolled_distance)."""
         theta = np.asarray(theta, dtype=float)
-        k = np.arange(1, len(self._fourier))
-        series = np.sin(2.0 * np.multiply.outer(theta, k)) @ (self._fourier[1:] / (2.0 * k))
+        k, weights = self._series
+        series = np.sin(2.0 * np.multiply.outer(theta, k)) @ weights
         out = self._fourier[0] * theta + series
         return float(out) if out.ndim == 0 else out
 

@@ -16,7 +16,7 @@ if ENV_ID not in gymnasium.registry:
     gymnasium.register(
         id=ENV_ID,
         entry_point="mjcyl.env:EllipticCylinderEnv",
-        vector_entry_point="mjcyl.vec_env:AnalyticVectorEnv",  # make_vec(vectorization_mode="vector_entry_point")
+        vector_entry_point="mjcyl.vectors:vector_env",  # make_vec(vectorization_mode="vector_entry_point")
     )
 
 __all__ = ["ENV_ID", "TASKS", "ContactOptions", "Physics", "load_model", "load_spec", "model_path"]

@@ -9,6 +9,7 @@ substeps); the MuJoCo one steps an ellipsoid-on-plane contact model built for th
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 
@@ -36,6 +37,18 @@ CONTACTS = np.array(["rolling", "slipping", "airborne"], dtype=object)  # object
 def contact_labels(plant: Plant, normal: np.ndarray, friction: np.ndarray) -> np.ndarray:
     """Plant.contact over arrays: "airborne" where N ≤ 0, "slipping" where |F| > μ N, else "rolling"."""
     return CONTACTS[np.where(normal > 0.0, np.abs(friction) > plant.friction * normal, 2)]
+
+
+def mujoco_contacts(
+    plant: Plant, gap: np.ndarray, slid: np.ndarray, rolled: np.ndarray, normal: np.ndarray, friction: np.ndarray
+) -> np.ndarray:
+    """MujocoBackend.contact over arrays (the MJX vector env's): "airborne" where the center is gap > AIRBORNE_GAP
+    above h(θ), "slipping" where the contact slid `slid` beyond SLIP_STEP and the creep of rolling `rolled`
+    with rolling resistance, or its friction is at the cone's edge, else "rolling"."""
+    slipping = (slid > SLIP_STEP + plant.rolling_resistance / plant.b * rolled) | (
+        (normal > 0.0) & (np.abs(friction) >= SLIP_SATURATION * plant.friction * normal)
+    )
+    return CONTACTS[np.where(gap > AIRBORNE_GAP, 2, np.where(slipping, 1, 0))]
 
 
 class AnalyticBackend:
@@ -131,23 +144,18 @@ class MujocoBackend:
         cylinder = self.plant.cylinder
         vx, vz = cylinder.center_velocity(theta, omega)
         self.physics.set_state(theta, omega, 0.0, float(cylinder.center_height(theta)), float(vx), float(vz))
-        self._theta0 = float(theta)
+        # ∫h dθ at the start and after the last step: the rolled distance between two angles is the
+        # difference of these (cylinder.rolled_distance), each one's Fourier series (10 µs) summed once
+        self._integral0 = self._integral = cast(float, cylinder.height_integral(float(theta)))
         self._slid = self._rolled = self._slipped = 0.0
 
     def step(self, command: tuple[float, ...]) -> None:
-        before, theta = self._slipped, self.theta
+        before, integral = self._slipped, self._integral
         self.physics.step(command, self.control_dt)
-        self._slipped = self._slip()  # once per step: the Fourier series of ∫h costs 10 µs
+        self._integral = cast(float, self.plant.cylinder.height_integral(self.theta))  # a float for a float
+        self._slipped = float(self.x - (self._integral - self._integral0))  # x minus the no-slip rolled distance
         self._slid = abs(self._slipped - before)
-        self._rolled = (
-            float(np.abs(self.plant.cylinder.rolled_distance(self.theta, theta)))
-            if self.plant.rolling_resistance
-            else 0.0
-        )
-
-    def _slip(self) -> float:
-        """x minus the no-slip rolled distance since reset [m]."""
-        return float(self.x - self.plant.cylinder.rolled_distance(self.theta, self._theta0))
+        self._rolled = abs(self._integral - integral) if self.plant.rolling_resistance else 0.0
 
     @property
     def theta(self) -> float:

@@ -176,23 +176,33 @@ def _enum(enum_type, prefix: str, name: str):
         raise ValueError(f"unknown {prefix.strip('_')} {name!r}; valid: {valid}") from None
 
 
+_BAD_STATE = [
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+]
+
+
 class Physics:
     """MjModel + MjData with one-line accessors by XML name (dm_control style)."""
 
     def __init__(self, model: mujoco.MjModel) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
-        self._x = model.joint("slide_x").qposadr[0]
-        self._z = model.joint("slide_z").qposadr[0]
-        self._roll = model.joint("roll").qposadr[0]
-        self._vx = model.joint("slide_x").dofadr[0]
-        self._vz = model.joint("slide_z").dofadr[0]
-        self._omega = model.joint("roll").dofadr[0]
+        self._x = int(model.joint("slide_x").qposadr[0])
+        self._z = int(model.joint("slide_z").qposadr[0])
+        self._roll = int(model.joint("roll").qposadr[0])
+        self._vx = int(model.joint("slide_x").dofadr[0])
+        self._vz = int(model.joint("slide_z").dofadr[0])
+        self._omega = int(model.joint("roll").dofadr[0])
         names = [model.actuator(i).name for i in range(model.nu)]
         self.field = names == list(FIELD_ACTUATORS)  # a magnet in a field, else the torque motor
         self._act = np.arange(model.nu) if self.field else np.array([model.actuator("torque").id])
         # a slew-limited torque: its activation is the torque and its control the torque's rate
         self.slewed = not self.field and model.actuator_dyntype[self._act[0]] == mujoco.mjtDyn.mjDYN_INTEGRATOR
+        # views into mjData's own memory, made once: each read below is then an index, not a new array
+        # (the vector env reads every env's state each step, under the GIL)
+        d = self.data
+        self._qpos, self._qvel, self._qfrc, self._warnings = d.qpos, d.qvel, d.qfrc_constraint, d.warning.number
 
     @property
     def tau_max(self) -> float:
@@ -214,27 +224,27 @@ class Physics:
         """The actuator's state now: with lag its activation (MuJoCo's act, at the end of the step),
         else its command; a torque, or the field (B_x, B_z)."""
         values = self.data.act if self.model.na else self.data.ctrl[self._act]
-        return tuple(float(v) for v in values[: 2 if self.field else 1])
+        return (float(values[0]), float(values[1])) if self.field else (float(values[0]),)
 
     @property
     def contact_force(self) -> tuple[float, float]:
         """(N, F) [N]: the plane's normal and horizontal (+x) force on the cylinder, the constraint
         forces on the two slide joints (the contact is the model's only constraint), as solved at
         the start of the last physics step."""
-        return float(self.data.qfrc_constraint[self._vz]), float(self.data.qfrc_constraint[self._vx])
+        return float(self._qfrc[self._vz]), float(self._qfrc[self._vx])
 
     @property
     def theta(self) -> float:
-        return float(self.data.qpos[self._roll])
+        return float(self._qpos[self._roll])
 
     @property
     def omega(self) -> float:
-        return float(self.data.qvel[self._omega])
+        return float(self._qvel[self._omega])
 
     @property
     def center(self) -> tuple[float, float]:
         """(x, z) of the cylinder's center [m]."""
-        return float(self.data.qpos[self._x]), float(self.data.qpos[self._z])
+        return float(self._qpos[self._x]), float(self._qpos[self._z])
 
     @property
     def time(self) -> float:
@@ -242,21 +252,14 @@ class Physics:
 
     def penetration(self) -> float:
         """Deepest contact penetration [m] (0 without contact)."""
-        d = self.data
-        return max([0.0] + [-d.contact[i].dist for i in range(d.ncon)])
+        dist = self.data.contact.dist  # the ncon contacts' distances, one array
+        return max(0.0, -float(dist.min())) if dist.size else 0.0
 
     def bad_state(self) -> bool:
         """MuJoCo met a position, speed or acceleration it cannot step on (non-finite, or past its 1e10
         limit): it then resets mjData to rest itself, so the episode would go on from a state it never had."""
-        warnings = self.data.warning
-        return any(
-            warnings[w].number > 0
-            for w in (
-                mujoco.mjtWarning.mjWARN_BADQPOS,
-                mujoco.mjtWarning.mjWARN_BADQVEL,
-                mujoco.mjtWarning.mjWARN_BADQACC,
-            )
-        )
+        warnings = self._warnings
+        return any(warnings[w] > 0 for w in _BAD_STATE)
 
     def set_state(self, theta: float, omega: float, x: float, z: float, vx: float, vz: float) -> None:
         mujoco.mj_resetData(self.model, self.data)

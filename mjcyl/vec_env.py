@@ -9,8 +9,11 @@ generator. Its episodes end as the env's do (the contact checked as the analytic
 and its step and info are those Gymnasium's SyncVectorEnv (autoreset mode SAME_STEP) gives over the
 env, key for key.
 
-`AnalyticVectorEnv` is the env's Gymnasium `vector_entry_point`:
+`AnalyticVectorEnv` is what the env's Gymnasium `vector_entry_point` (mjcyl.vectors.vector_env) gives
+where no backend is named:
 `gym.make_vec("mjcyl/EllipticCylinder-v0", num_envs=N, vectorization_mode="vector_entry_point")`.
+Its physics is three methods (`_advance`, `_nonfinite`, `_substep_contact`) and its info one
+(`_state_info`): mjcyl.vec_mujoco replaces those with MuJoCo on threads.
 `AnalyticVecEnv` is the same envs as an SB3 VecEnv; it imports SB3 (and torch) on first use only,
 so the vector env itself builds without them.
 Optionally, an episode starts anywhere in a region of (θ, ω) instead of at the task's start
@@ -95,6 +98,8 @@ class AnalyticVectorEnv(VectorEnv):
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012
+    backend_name = "analytic"
+    contact_keys: tuple[str, ...] = ("tau_applied", "normal_force", "friction_force", "contact")  # none once diverged
 
     def __init__(
         self,
@@ -116,10 +121,10 @@ class AnalyticVectorEnv(VectorEnv):
         backend: str = "analytic",
         **parameters,
     ) -> None:
-        if backend != "analytic":
+        if backend != self.backend_name:
             raise ValueError(
-                f"the vector entry point steps the analytic backend only, got backend={backend!r}; "
-                "for MuJoCo use gym.make_vec(..., vectorization_mode='sync')"
+                f"{type(self).__name__} steps the {self.backend_name} backend, got backend={backend!r}; "
+                "mjcyl.vectors.vector_env (the env's vector entry point) builds each"
             )
         if not (isinstance(num_envs, int) and num_envs > 0):
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
@@ -182,18 +187,14 @@ class AnalyticVectorEnv(VectorEnv):
 
     def step(self, actions):
         command, tau = self._command(actions)
-        plant, start = self.plant, (self.theta, self.omega, self.x, self.actuator)
-        self.last_command = tau / plant.tau_max
-        self.theta, self.omega, self.x, self.actuator = plant.advance(
-            *start[:3], command, start[3], CONTROL_DT, ANALYTIC_SUBSTEPS
-        )
-        self.time = self.time + CONTROL_DT
+        self.last_command = tau / self.plant.tau_max
+        start = self._advance(command)
         self.steps += 1
         with np.errstate(all="ignore"):  # a diverged env's numbers are masked out below
             reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
             info = self._state_info(tau.copy())
             info["contact"] = self._substep_contact(info["contact"], start, command)
-        nonfinite = ~(np.isfinite(self.theta) & np.isfinite(self.omega) & np.isfinite(self.x))
+        nonfinite = self._nonfinite()
         diverged = nonfinite | (np.abs(self.omega) > OMEGA_LIMIT)
         terminated = (info["contact"] != "rolling") & ~diverged
         truncated = (self.steps >= self.episode_steps) | diverged
@@ -204,7 +205,7 @@ class AnalyticVectorEnv(VectorEnv):
         info = _with_masks(info, np.ones(self.num_envs, dtype=bool))
         if diverged.any():
             info["diverged"] = diverged
-            _mask(info, ("tau_applied", "normal_force", "friction_force", "contact"), ~diverged)
+            _mask(info, self.contact_keys, ~diverged)
             _mask(info, (*terms, "reward_charge"), ~nonfinite)
         self._sense(self._all, fill=False)
         obs = self._observation()
@@ -214,6 +215,21 @@ class AnalyticVectorEnv(VectorEnv):
             obs, info = self._autoreset(np.flatnonzero(ended), obs, info)
         self._obs = obs
         return obs.copy(), reward, terminated, truncated, info
+
+    # -- the physics: what another backend's vector env replaces ------------------------------
+    def _advance(self, command: tuple) -> tuple:
+        """Every env one control step on with `command` held; returns the state it started from."""
+        start = (self.theta, self.omega, self.x, self.actuator)
+        theta, omega, x, self.actuator = self.plant.advance(
+            *start[:3], command, start[3], CONTROL_DT, ANALYTIC_SUBSTEPS
+        )
+        self.theta, self.omega, self.x = np.asarray(theta), np.asarray(omega), np.asarray(x)  # arrays in, arrays out
+        self.time = self.time + CONTROL_DT
+        return start
+
+    def _nonfinite(self) -> np.ndarray:
+        """Where the state is no number: those envs' step gives their last observation, and no reward."""
+        return ~(np.isfinite(self.theta) & np.isfinite(self.omega) & np.isfinite(self.x))
 
     # -- helpers -----------------------------------------------------------------------------
     def _command(self, actions) -> tuple[tuple, np.ndarray]:
@@ -412,10 +428,12 @@ def _sb3_adapter() -> type:
         contract (an ended env's last observation in `terminal_observation`, and `TimeLimit.truncated` at
         a time limit, so the value bootstraps from it there), and `seed()` before `reset()`."""
 
+        vector_class: type[AnalyticVectorEnv] = AnalyticVectorEnv  # mjcyl.vec_mujoco's adapter: its MuJoCo one
+
         def __init__(self, n_envs: int, task: str | Task = "h2v", plant: Plant | None = None, **kwargs) -> None:
             if not (isinstance(n_envs, int) and n_envs > 0):
                 raise ValueError(f"n_envs must be a positive int, got {n_envs!r}")
-            self.env = AnalyticVectorEnv(n_envs, task, plant, **kwargs)
+            self.env = self.vector_class(n_envs, task, plant, **kwargs)
             super().__init__(n_envs, self.env.single_observation_space, self.env.single_action_space)
             self.render_mode = None
             self._actions: np.ndarray | None = None

@@ -145,5 +145,9 @@ def test_td3_latency_trains_on_episodes_zero_or_one_step_late(tmp_path):
     summary = train("v2v", config=tiny("td3-latency"), timesteps=1000, out=tmp_path, progress=False)
     used = json.loads((tmp_path / "config.json").read_text())["config"]
     assert summary["algo"] == "td3" and used["latency"] == 1 and used["latency_mix"] and used["reward"] == "graded"
-    with pytest.raises(ValueError, match="analytic vector env only"):  # the mix is the vector env's
-        train("v2v", backend="mujoco", config=tiny("td3-latency"), timesteps=1000, out=tmp_path / "m", progress=False)
+    mujoco = train(
+        "v2v", backend="mujoco", config=tiny("td3-latency"), timesteps=1000, out=tmp_path / "m", progress=False
+    )
+    assert mujoco["timesteps"] >= 1000  # MuJoCo's vector env has the sensor and its mix too (mjcyl.vec_mujoco)
+    with pytest.raises(ValueError, match="train on a vector env only"):  # one analytic env is the scalar env
+        train("v2v", config=tiny("td3-latency").replace(n_envs=1), timesteps=1000, out=tmp_path / "1", progress=False)

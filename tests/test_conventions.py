@@ -17,6 +17,8 @@ from analytic import Plant
 from mjcyl.control.base import Controller, Reading
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.vec_env import AnalyticVectorEnv, Starts
+from mjcyl.vec_mujoco import MujocoVectorEnv
+from mjcyl.vectors import vector_env
 
 # -- the vector entry point against Gymnasium's SyncVectorEnv --------------------------------------
 EXACT = {"tau", "time", "theta", "omega", "x"}  # the same arithmetic as the env's floats, bit for bit here
@@ -51,13 +53,16 @@ def same_info(mine: dict, theirs: dict, where: str = "info") -> None:
     ],
     ids=["v2v", "floor+graded", "ise+rolling", "continuous+lag", "field"],
 )
-def test_the_vector_env_steps_as_gymnasiums_sync_vector_env(kwargs):
+@pytest.mark.parametrize("backend", ["analytic", "mujoco"])
+def test_the_vector_env_steps_as_gymnasiums_sync_vector_env(kwargs, backend):
     """Two envs push with full torque (on v2v and v2h they slip near step 75: terminated), two play at random
-    (truncated at 90): episodes that end at different steps, on both ways, then start again."""
+    (truncated at 90): episodes that end at different steps, on both ways, then start again. MuJoCo's
+    vector env steps each env's own MjData on 2 threads: its states and rewards are the env's, bit for bit."""
     n, kwargs = 4, {**kwargs, "episode_steps": 90}
-    mine = AnalyticVectorEnv(n, **kwargs)
+    mine = vector_env(n, backend=backend, **({"threads": 2} if backend == "mujoco" else {}), **kwargs)
+    assert isinstance(mine, MujocoVectorEnv if backend == "mujoco" else AnalyticVectorEnv)
     theirs = SyncVectorEnv(
-        [lambda: gym.make(mjcyl.ENV_ID, backend="analytic", **kwargs) for _ in range(n)],
+        [lambda: gym.make(mjcyl.ENV_ID, backend=backend, **kwargs) for _ in range(n)],
         autoreset_mode=AutoresetMode.SAME_STEP,
     )
     assert mine.metadata["autoreset_mode"] == theirs.metadata["autoreset_mode"]
@@ -74,7 +79,7 @@ def test_the_vector_env_steps_as_gymnasiums_sync_vector_env(kwargs):
         got, want = mine.step(actions), theirs.step(actions)
         np.testing.assert_array_equal(got[0], want[0])
         assert got[1].dtype == want[1].dtype
-        np.testing.assert_allclose(got[1], want[1], rtol=1e-12)
+        np.testing.assert_allclose(got[1], want[1], rtol=1e-12 if backend == "analytic" else 0.0)
         for k, name in ((2, "terminated"), (3, "truncated")):
             np.testing.assert_array_equal(got[k], want[k])
             ends[name] += int(got[k].sum())

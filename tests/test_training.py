@@ -237,11 +237,14 @@ def test_cli_train_set_overrides_the_config_and_records_it(tmp_path):
 
 @pytest.mark.slow
 def test_the_mujoco_backend_trains_on_the_same_problem(tmp_path):
-    """The MuJoCo envs go through a DummyVecEnv with the same exploring starts, floor and scale."""
+    """The MuJoCo envs train on threads (mjcyl.vec_mujoco) with the analytic vector env's exploring starts,
+    floor and scale: every step at the floor or above, but for the charge where an episode's contact
+    broke (one of these starts slips the cylinder at step 235: its episode ends there, charged)."""
     summary = train("v2h", backend="mujoco", config=TINY, timesteps=4096, out=tmp_path, progress=False)
     log = rows(tmp_path / "log.csv")
-    assert summary["timesteps"] == 4096 and len(log) == 16  # 16 envs, one 256-step episode each
-    assert all(float(r["mean_reward"]) >= TINY.reward_floor for r in log)
+    assert summary["timesteps"] == 4096 and len(log) == 16  # 16 envs: one 256-step episode each, or less
+    whole = [r for r in log if int(r["length"]) == TINY.episode_steps]
+    assert len(whole) >= 12 and all(float(r["mean_reward"]) >= TINY.reward_floor for r in whole)
     assert len({r["return"] for r in log}) > 1  # the exploring starts differ
     assert rows(tmp_path / "eval.csv")[0]["ise"]
     assert DQN.load(tmp_path / "best.zip", device="cpu", custom_objects=INFERENCE_ONLY).mjcyl["backend"] == "mujoco"

@@ -2,6 +2,7 @@
 cylinders, both action types), the sensor's noise and latency, SB3's time-limit contract, starts, make_vec."""
 
 import math
+import os
 
 import gymnasium as gym
 import numpy as np
@@ -12,6 +13,7 @@ from mjcyl import ENV_ID
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.tasks import TASKS
 from mjcyl.vec_env import AnalyticVecEnv, AnalyticVectorEnv, Starts
+from mjcyl.vec_mujoco import MujocoVectorEnv
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))
@@ -185,9 +187,44 @@ def test_make_vec_returns_it_and_same_step_autoreset():
     assert truncated.all() and not terminated.any() and info["_final_obs"].all()
     final = np.stack(info["final_obs"])  # Gymnasium's: an object array of each env's last observation
     assert np.all(final[:, 0] > 0) and np.all(obs[:, :2] == 0)  # the last state, then the start
-    with pytest.raises(ValueError, match="analytic backend only"):
-        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="mujoco")
+    mujoco = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="mujoco")
+    assert isinstance(mujoco, MujocoVectorEnv) and mujoco.threads == min(2, os.cpu_count() or 1)
+    with pytest.raises(ValueError, match="unknown backend 'bullet'"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="bullet")
+    with pytest.raises(ValueError, match="steps the analytic backend, got backend='mujoco'"):
+        AnalyticVectorEnv(2, backend="mujoco")
+    with pytest.raises(ValueError, match="threads must be an int >= 1"):
+        MujocoVectorEnv(2, threads=0)
     with pytest.raises(ValueError, match="unknown parameters"):
         AnalyticVectorEnv(2, ranges={"colour": (0, 1)})
     with pytest.raises(ValueError, match="mass must be"):
         AnalyticVectorEnv(2, ranges={"mass": (-0.01, 0.02)})
+
+
+def test_mujoco_vector_env_draws_each_cylinder_and_steps_it_as_its_own_env():
+    """Lab ranges drawn per env on MuJoCo, exploring starts, a sensor that lags a step: each env's true
+    state is, bit for bit, that of a MuJoCo env built for its drawn cylinder and started where it was,
+    and what it observes is that state a step late."""
+    ranges = {"mass": (0.015, 0.025), "a": (0.028, 0.036), "rolling_resistance": (0.0, 2e-4)}
+    venv = MujocoVectorEnv(6, "h2v", ranges=ranges, latency=1, starts=Starts(-0.5, 0.5, 2e-3), threads=2)
+    obs, start = venv.reset(seed=3)
+    assert len({p.a for p in venv.plants}) == 6 and all(
+        b.plant == p for b, p in zip(venv.backends, venv.plants, strict=True)
+    )
+    envs = [EllipticCylinderEnv(task="h2v", backend="mujoco", plant=p) for p in venv.plants]
+    for i, env in enumerate(envs):
+        env.reset(options={"theta0": float(start["theta"][i]), "omega0": float(start["omega"][i])})
+    rng = np.random.default_rng(0)
+    before = start["theta"]
+    for _ in range(60):
+        actions = rng.integers(0, 3, 6)
+        obs, reward, terminated, truncated, info = venv.step(actions)
+        assert not (terminated.any() or truncated.any())
+        np.testing.assert_array_equal(obs[:, 0], before.astype(np.float32))  # the reading of a step ago
+        for i, env in enumerate(envs):
+            _, r, *_, single = env.step(int(actions[i]))
+            assert (info["theta"][i], info["omega"][i], info["slip"][i], reward[i]) == (
+                single["theta"], single["omega"], single["slip"], r,
+            ), i  # fmt: skip
+        before = info["theta"]
+    venv.close()

@@ -46,6 +46,7 @@ from mjcyl.training.config import FAST, TrainConfig
 from mjcyl.training.es import polish, settle_by
 from mjcyl.training.td3 import SearchTD3
 from mjcyl.vec_env import AnalyticVecEnv, Starts
+from mjcyl.vec_mujoco import MujocoVecEnv
 
 
 class ActionPenalty(VecEnvWrapper):
@@ -110,12 +111,13 @@ class TrainingStarts(gym.Wrapper):
 
 
 def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) -> VecEnv:
-    """The training envs: N analytic envs in one numpy call, else (MuJoCo, or a single env, where the
-    scalar analytic env is about 20x faster than numpy on arrays of one) N envs in a DummyVecEnv."""
+    """The training envs: N analytic envs in one numpy call, N MuJoCo envs on threads (mjcyl.vec_mujoco),
+    or one analytic env in a DummyVecEnv (the scalar env is about 20x faster than numpy on arrays of one)."""
     region = starts(config, task, plant)
     action_type = "discrete" if config.algo == "dqn" else "continuous"
-    if backend == "analytic" and config.n_envs > 1:
-        venv = AnalyticVecEnv(
+    if backend == "mujoco" or config.n_envs > 1:
+        vector = MujocoVecEnv if backend == "mujoco" else AnalyticVecEnv
+        venv = vector(
             config.n_envs,
             task,
             plant,
@@ -129,9 +131,7 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
         )
     else:
         if sensor_kwargs(config) != sensor_kwargs(FAST):
-            raise ValueError(
-                "ranges, sensor noise, latency and the previous action train on the analytic vector env only"
-            )
+            raise ValueError("ranges, sensor noise, latency and the previous action train on a vector env only")
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
