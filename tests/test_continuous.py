@@ -20,9 +20,11 @@ from mjcyl.vec_env import AnalyticVecEnv
 
 
 def tiny(algo: str):
-    """The algorithm's fast config, shrunk so a test run takes seconds."""
+    """The algorithm's fast config, shrunk so a test run takes seconds (32-wide layers: half the time of
+    a gradient step at 256, and what these tests check, the bookkeeping, is the same at any width)."""
     return get_config(algo).replace(
         n_envs=4,
+        net_arch=(32, 32),
         learning_starts=500,
         eval_freq=1000,
         checkpoint_freq=1000,

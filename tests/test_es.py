@@ -23,7 +23,8 @@ from mjcyl.wrappers import Latency
 
 H2V = TASKS["h2v"]
 TINY = get_config("td3-es").replace(
-    n_envs=4, learning_starts=200, eval_freq=400, checkpoint_freq=400, buffer_size=5000, patience=-1, batch_size=64,
+    n_envs=4, net_arch=(32, 32), learning_starts=200, eval_freq=400, checkpoint_freq=400, buffer_size=5000,
+    patience=-1, batch_size=64,
     es_directions=4, es_generations=6, es_eval_every=2, es_horizon=60 * 0.01 / 0.68,
 )  # fmt: skip
 

@@ -24,8 +24,11 @@ from mjcyl.rollout import rollout
 from mjcyl.training import FAST, PAPER, train
 from mjcyl.training.callbacks import EpisodeEpsilon, StoppingRule
 
-# The fast config, shrunk so a test run takes seconds.
-TINY = FAST.replace(learning_starts=1000, eval_freq=2000, checkpoint_freq=4000, buffer_size=50_000, patience=-1)
+# The fast config, shrunk so a test run takes seconds (32-wide layers: what these tests check, the
+# bookkeeping, is the same at any width).
+TINY = FAST.replace(
+    net_arch=(32, 32), learning_starts=1000, eval_freq=2000, checkpoint_freq=4000, buffer_size=50_000, patience=-1
+)
 
 
 def rows(path):
