@@ -217,7 +217,12 @@ class Physics:
 
     def set_command(self, command: tuple[float, ...]) -> None:
         """The actuator's command: a torque [N m], or a field (B_x, B_z) in units of full strength."""
-        self.data.ctrl[self._act] = (*command, *command) if self.field else command
+        self.data.ctrl[self._act] = self.controls(np.asarray(command, dtype=float))
+
+    def controls(self, command: np.ndarray) -> np.ndarray:
+        """The actuators' controls for a command along the last axis (a row per env allowed): a
+        field's (B_x, B_z) drives both of its pairs of actuators."""
+        return np.concatenate([command, command], axis=-1) if self.field else command
 
     @property
     def actuator_state(self) -> tuple[float, ...]:

@@ -218,7 +218,8 @@ class AnalyticVectorEnv(VectorEnv):
 
     # -- the physics: what another backend's vector env replaces ------------------------------
     def _advance(self, command: tuple) -> tuple:
-        """Every env one control step on with `command` held; returns the state it started from."""
+        """Every env one control step on with `command` held; returns what _substep_contact reads, here
+        the state it started from."""
         start = (self.theta, self.omega, self.x, self.actuator)
         theta, omega, x, self.actuator = self.plant.advance(
             *start[:3], command, start[3], CONTROL_DT, ANALYTIC_SUBSTEPS

@@ -114,12 +114,10 @@ class MjxVectorEnv(MujocoArrays):
 
     # -- the physics ---------------------------------------------------------------------------
     def _advance(self, command: tuple) -> tuple:
-        start = (self.theta.copy(), self.omega.copy(), self.x.copy(), self.actuator)
-        held = self._held(command)
-        ctrl = np.concatenate([held, held], axis=1) if self.physics.field else held  # Physics.set_command
+        ctrl = self.physics.controls(self._held(command))
         self.data = self._control_step(self.data, self._jnp.asarray(ctrl))
         self._read(stepped=True)
-        return start
+        return ()  # no start state: the contact is labelled from MJX's own (_read)
 
     def _start(self, index: np.ndarray) -> None:
         super()._start(index)  # start states chosen, the sensor filled

@@ -104,7 +104,6 @@ class MujocoVectorEnv(MujocoArrays):
 
     # -- the physics ---------------------------------------------------------------------------
     def _advance(self, command: tuple) -> tuple:
-        start = (self.theta.copy(), self.omega.copy(), self.x.copy(), self.actuator)
         held = self._held(command)
 
         def chunk(index: np.ndarray) -> None:
@@ -117,7 +116,7 @@ class MujocoVectorEnv(MujocoArrays):
         else:
             for future in [self._pool.submit(chunk, index) for index in self._chunks]:
                 future.result()  # raises what a thread raised
-        return start
+        return ()  # no start state: MuJoCo labels each step's contact itself (_substep_contact)
 
     def _start(self, index: np.ndarray) -> None:
         super()._start(index)  # plants drawn, start states chosen, the sensor filled
