@@ -138,6 +138,12 @@ def hostile_files(folder: Path) -> dict[str, Path]:
     }
 
 
+@pytest.fixture(scope="module")
+def hostile(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The files, written once for the tests below (4 s of compressing)."""
+    return hostile_files(tmp_path_factory.mktemp("hostile"))
+
+
 READ = """
 import json, math, resource, sys, time
 from mjcyl.control.shipped import shipped_policy
@@ -159,9 +165,8 @@ print(json.dumps(results))
 
 
 @pytest.mark.slow
-def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb(tmp_path):
-    files = hostile_files(tmp_path)
-    paths = {name: str(path) for name, path in files.items()}
+def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb(hostile):
+    paths = {name: str(path) for name, path in hostile.items()}
     out = subprocess.run([sys.executable, "-c", READ, json.dumps(paths)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     results = json.loads(out.stdout.splitlines()[-1])
@@ -176,8 +181,7 @@ def test_files_that_took_gigabytes_are_refused_in_one_line_within_2_s_and_300_mb
 
 
 @pytest.mark.slow
-def test_each_refusal_says_what_is_wrong(tmp_path):
-    files = hostile_files(tmp_path)
+def test_each_refusal_says_what_is_wrong(hostile):
     expected = {
         "wide": "at most 16 layers of 4096 units",
         "deep": "at most 16 layers",
@@ -190,7 +194,7 @@ def test_each_refusal_says_what_is_wrong(tmp_path):
     }
     for name, words in expected.items():
         with pytest.raises(ValueError, match=words):
-            read_policy(files[name])
+            read_policy(hostile[name])
 
 
 def test_the_cli_says_one_line_for_every_damaged_or_mistyped_file(tmp_path, capsys):
