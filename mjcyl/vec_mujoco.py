@@ -12,7 +12,7 @@ Why not `mujoco.rollout`: it steps a thread pool's own MjData from a state vecto
 states only, so it would drop each env's solver warm start (its trajectories then differ from the
 env's in the last digits, and more after a contact event) and the constraint forces that the
 contact labels read (qfrc_constraint). Threads over each env's own MjData keep both at the same
-speed: the physics is the same 100 `mj_step` calls either way (scripts/bench_vec_env.py).
+speed: the physics is the same 100 `mj_step` calls either way (scripts/bench_mujoco_vec.py).
 """
 
 from __future__ import annotations

@@ -91,6 +91,10 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
         assert row["oracle_ise"] < row["ise"] and row["torque_variation"] > 0
     lab = summary["lab_set"]
     assert lab["n"] == 1 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
+    (case,) = lab["cases"]  # per cylinder: its values and its episode's scores
+    assert case["cylinder"] == {**LAB.cylinders()[0], "actuator_lag": LAB.actuator_lag}
+    assert case["success"] == (lab["success_rate"] == 1.0)
+    assert case["ise"] / case["oracle_ise"] == lab["ise_ratio_median"]
     assert json.loads((tmp_path / "su-v2h-analytic.json").read_text()) == summary
     cells = list((tmp_path / "cells").glob("*.json"))
     assert len(cells) == 4 + 1 + 1 + 1  # the sweep's episodes, the lab's, and the oracles (nominal, 1 cylinder)

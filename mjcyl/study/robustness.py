@@ -312,6 +312,8 @@ def robustness(
             "ise_ratio_p90": float(np.percentile(ratio, 90)),
             "failed": [i for i, row in enumerate(rows) if not row["success"]],
             "torque_variation_median": _median([row["torque_variation"] for row in rows]),
+            # each cylinder's case, as the sweeps' points: what a reader re-scores without the cells
+            "cases": [{"cylinder": dict(case.plant), **row} for case, row in zip(lab_run, rows, strict=True)],
         }
     return summary
 
