@@ -129,14 +129,14 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
             reward_floor=config.reward_floor,
             **sensor_kwargs(config),
         )
-    else:
+    else:  # one analytic env
         if sensor_kwargs(config) != sensor_kwargs(FAST):
             raise ValueError("ranges, sensor noise, latency and the previous action train on a vector env only")
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
                 task=task,
-                backend=backend,
+                backend="analytic",
                 plant=plant,
                 reward=config.reward,
                 episode_steps=config.episode_steps,
@@ -145,7 +145,7 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
             )
             return TrainingStarts(env, region, config.reward_scale)
 
-        venv = DummyVecEnv([one] * config.n_envs)
+        venv = DummyVecEnv([one])
     if config.algo != "dqn" and config.action_penalty:
         venv = ActionPenalty(venv, config.action_penalty, config.reward_scale)
     return VecMonitor(venv)
