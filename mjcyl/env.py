@@ -79,9 +79,9 @@ class EllipticCylinderEnv(gym.Env):
     `info` holds each term: reward_bonus, reward_angle, reward_velocity, reward_torque, reward_charge.
 
     ## Starting State
-    The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), or
-    `reset(options={"theta0": ..., "omega0": ...})` (|θ0| ≤ 32π rad, |θ̇0| ≤ 1000 rad/s). Deterministic:
-    the seed does not move it.
+    The task's θ0 at rest (`v2v`: π/2 → 3π/2, `h2v`: 0 → π/2, `h2h`: 0 → π, `v2h`: π/2 → π), the
+    arguments theta0 and omega0 where given, or `reset(options={"theta0": ..., "omega0": ...})`
+    (|θ0| ≤ 32π rad, |θ̇0| ≤ 1000 rad/s). Deterministic: the seed does not move it.
     `reset(options={"parameters": {"mass": ..., "viscous": ..., ...}})` runs the episode on the
     env's plant with those values replaced (any of the plant's but `actuation`; a reset without
     them goes back to the env's plant). The action space stays the env's: a continuous torque is
@@ -118,7 +118,8 @@ class EllipticCylinderEnv(gym.Env):
     actuation ("torque" | "field"), magnet_angle (rad); reward
     ("normalized" | "graded" | "basic" | "ise"), action_type ("discrete" | "continuous"), action_units
     ("normalized" | "si"), render_mode (None | "rgb_array": render() returns the picture of
-    mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π; override the task's), episode_steps (2048),
+    mjcyl.render), theta0 and theta_ref (rad, |·| ≤ 32π) and omega0 (rad/s, the start's speed),
+    which override the task's, episode_steps (2048),
     disturbance (an `mjcyl.disturbance.Disturbance`: the actuator's response factor, torque noise and
     pulses, drawn at each reset from the env's generator; a torque actuator only),
     reward_floor (−inf), width and height (pixels of the picture, 640 x 480).
@@ -137,6 +138,7 @@ class EllipticCylinderEnv(gym.Env):
         render_mode: str | None = None,
         theta0: float | None = None,
         theta_ref: float | None = None,
+        omega0: float | None = None,
         episode_steps: int = EPISODE_STEPS,
         reward_floor: float = -math.inf,
         width: int = 640,
@@ -165,6 +167,7 @@ class EllipticCylinderEnv(gym.Env):
         self._offsets = np.zeros(episode_steps)  # N m: the disturbance's n(k) + p(k) of this episode, drawn at reset
         self.theta0 = ANGLE.check("theta0", spec.theta0 if theta0 is None else theta0)
         self.theta_ref = ANGLE.check("theta_ref", spec.theta_ref if theta_ref is None else theta_ref)
+        self.omega0 = SPEED.check("omega0", spec.omega0 if omega0 is None else omega0)
         if reward in ("normalized", "graded") and self.theta_ref == self.theta0:
             raise ValueError(f"reward {reward!r} divides by theta_ref - theta0: they must differ")
 
@@ -199,7 +202,7 @@ class EllipticCylinderEnv(gym.Env):
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; valid: ['omega0', 'parameters', 'theta0']")
         theta = ANGLE.check("theta0", options.get("theta0", self.theta0))
-        omega = SPEED.check("omega0", options.get("omega0", 0.0))
+        omega = SPEED.check("omega0", options.get("omega0", self.omega0))
         self._set_plant(self._episode_plant(options.get("parameters") or {}))
         self.backend.reset(theta, omega)
         if self.disturbance is not None:

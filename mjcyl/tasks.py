@@ -1,4 +1,5 @@
-"""The paper's four tasks (Section 3.2): start angle θ0 → reference angle θ_ref, at rest."""
+"""The paper's four tasks (Section 3.2): start angle θ0 → reference angle θ_ref, at rest; any other
+start (moving too) and target is the same Task with its values replaced."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ class Task(NamedTuple):
     theta0: float
     theta_ref: float
     description: str
+    omega0: float = 0.0  # rad/s: the start's speed (the paper's tasks start at rest)
 
 
 TASKS: dict[str, Task] = {

@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import mjcyl
 from mjcyl import rewards
+from mjcyl.control import Design
 from mjcyl.tasks import TASKS
 
 BACKENDS = ["analytic", "mujoco"]
@@ -65,8 +66,9 @@ def test_same_seed_same_trajectory_and_finite(task, backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_trajectory_and_info_against_reference(backend):
-    env = make(task="h2v", backend=backend)
-    obs, info = env.reset(options={"theta0": 0.2, "omega0": 1.5})
+    env = make(task="h2v", backend=backend, theta0=0.2, omega0=1.5)  # a moving start, as a controller is told
+    assert Design.of(env).task[1:] == (0.2, TASKS["h2v"].theta_ref, TASKS["h2v"].description, 1.5)
+    obs, info = env.reset()
     assert info["theta"] == pytest.approx(0.2) and info["omega"] == pytest.approx(1.5)
     rng = np.random.default_rng(0)
     actions = rng.integers(0, 3, 100)

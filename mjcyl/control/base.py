@@ -56,7 +56,8 @@ class Design:
     def of(cls, env) -> Design:
         """The design of an EllipticCylinderEnv (wrapped or not): its task, plant and action type."""
         env = env.unwrapped
-        return cls(TASKS[env.task]._replace(theta0=env.theta0, theta_ref=env.theta_ref), env.plant, env.action_type)
+        task = TASKS[env.task]._replace(theta0=env.theta0, theta_ref=env.theta_ref, omega0=env.omega0)
+        return cls(task, env.plant, env.action_type)
 
 
 class Controller(abc.ABC):
