@@ -44,7 +44,7 @@ def summary_path(out: Path, label: str, task: str, backend: str) -> Path:
 def run(out: Path, tasks, backends, labels, workers: int) -> None:
     from mjcyl.control.shipped import shipped_policy
     from mjcyl.files import write_atomic
-    from mjcyl.study.robustness import robustness, table
+    from mjcyl.study.robustness import STUDY_SWEEPS, robustness, table
 
     for backend in backends:
         for task in tasks:
@@ -58,7 +58,15 @@ def run(out: Path, tasks, backends, labels, workers: int) -> None:
                         continue
                 start = time.perf_counter()
                 summary = robustness(
-                    controller, task, backend, out, policy=policy, predict=predict, workers=workers, progress=True
+                    controller,
+                    task,
+                    backend,
+                    out,
+                    policy=policy,
+                    predict=predict,
+                    sweeps=STUDY_SWEEPS,
+                    workers=workers,
+                    progress=True,
                 )
                 summary["label"] = label
                 path = summary_path(out, label, task, backend)
@@ -85,10 +93,10 @@ def figures(found: dict, docs: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mjcyl.study.robustness import SWEEPS, UNITS
+    from mjcyl.study.robustness import STUDY_SWEEPS, UNITS
 
     paths = []
-    for axis in SWEEPS:
+    for axis in STUDY_SWEEPS:
         fig, axes = plt.subplots(1, len(TASKS), figsize=(4 * len(TASKS), 3.4), sharey=True)
         for ax, task in zip(axes, TASKS, strict=True):
             for (label, t, backend), summary in found.items():
@@ -142,10 +150,10 @@ def lab_table(found: dict) -> str:
 
 def sweep_table(found: dict, backend: str = "analytic") -> str:
     """Per axis and controller: the values at which it fails, over the four tasks."""
-    from mjcyl.study.robustness import SWEEPS
+    from mjcyl.study.robustness import STUDY_SWEEPS
 
     lines = ["| axis | " + " | ".join(CONTROLLERS) + " |", "|---|" + "---|" * len(CONTROLLERS)]
-    for axis in SWEEPS:
+    for axis in STUDY_SWEEPS:
         cells = []
         for label in CONTROLLERS:
             fails, worst, tasks = [], 0.0, 0

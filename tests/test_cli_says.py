@@ -82,12 +82,14 @@ def test_a_bare_robustness_says_its_cost_and_what_each_case_is(tmp_path, monkeyp
     seen = _stop_at(monkeypatch, capsys, mjcyl.study.executors, "run_cells")
     assert main(["robustness", "--controller", "su", "--out", str(tmp_path), "--workers", "2"]) == 130
     (line,) = [line for line in seen["err"].splitlines() if "cases to run" in line]
-    assert line.startswith("robustness: 254 cases to run (133 episodes, 121 oracles)")
+    # 38 sweep episodes (the axes' nominal points are one, latency 0 with the lab's noise is sigma_theta's 2 mrad)
+    assert line.startswith("robustness: 259 cases to run (138 episodes, 121 oracles)")
     assert re.search(r"about \d+ min on 2 worker", line) and "for a smaller run: --lab-size" in line, line
     cases = seen["args"][0]
     assert seen["kwargs"]["desc"] == "robustness su h2v analytic"
     labels = {seen["kwargs"]["describe"](case) for case in cases}
-    assert {"nominal", "mass 0.015 kg", "latency 3 steps", "lab cylinder 99", "oracle, nominal"} <= labels
+    assert {"nominal", "mass 0.015 kg", "latency 4 steps", "latency_noisy 4 steps", "lab cylinder 99"} <= labels
+    assert "oracle, nominal" in labels
     assert "oracle, lab cylinder 0" in labels and not labels & {case.key for case in cases}  # no hash
 
 

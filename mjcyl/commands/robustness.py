@@ -22,6 +22,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mjcyl.controller_names import file_stem
     from mjcyl.files import write_atomic
+    from mjcyl.lab import FRESH_LAB, LAB
     from mjcyl.study.robustness import SWEEPS, robustness, table
 
     out = folder(args, args.out)
@@ -32,8 +33,10 @@ def run(args: argparse.Namespace) -> int:
         out,
         policy=args.policy,
         predict=args.predict,
+        lab=FRESH_LAB if args.lab_set == "fresh" else LAB,
         lab_size=args.lab_size,
         sweeps={axis: SWEEPS[axis] for axis in args.axes},
+        targets=args.targets,
         executor=args.executor,
         workers=args.workers,
         address=args.address,
@@ -56,7 +59,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="a controller designed for the nominal cylinder against other cylinders, sensors and lags",
         description="Play a controller designed for the nominal cylinder (every model-based part of it nominal) "
         "against one-axis sweeps (mass, a, tau_max, viscous, rolling resistance, sensor noise, latency, actuator "
-        "lag) and the lab set (100 drawn cylinders with the lab's sensor and lag): success, ISE, settling and the "
+        "lag, latency with the lab's noise), the lab set (100 drawn cylinders with the lab's sensor and lag) and the "
+        "random-target set: success, ISE, settling and the "
         "oracle's ISE (the DP solved for each cylinder) per case. Cases are stored in DIR/cells as they finish; "
         "a rerun skips them.",
     )
@@ -77,6 +81,23 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="carry each late reading to now through the nominal model (a Smith predictor) before the controller",
     )
     add_lab_size(rb, "the sweeps only")
+    rb.add_argument(
+        "--lab-set",
+        choices=["lab", "fresh"],
+        default="lab",
+        help="the lab set's 100 cylinders (default; the robust DQN's best.zip was picked on 16 of them), or a "
+        "fresh draw of 100 from the same ranges with the minor axis b too (mjcyl.lab.FRESH_LAB)",
+    )
+    rb.add_argument(
+        "--targets",
+        type=int,
+        choices=range(201),
+        default=0,
+        metavar="N",
+        help="also play the first N of the random-target set's 200 (cylinder, start, target) triples: any "
+        "cylinder of the bench's ranges, starts at rest or moving, equilibria up to a revolution away, the lab's "
+        "sensor (mjcyl.lab.TARGETS; default 0)",
+    )
     rb.add_argument(
         "--axes",
         nargs="+",

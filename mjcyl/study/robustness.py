@@ -32,23 +32,30 @@ from pathlib import Path
 import numpy as np
 
 from mjcyl.controller_names import OURS, absolute, is_import_path, is_valid, label, source_sha256
-from mjcyl.lab import LAB, NOMINAL, SUCCESS_BY, LabSet
+from mjcyl.lab import LAB, NOMINAL, SUCCESS_BY, TARGETS, LabSet, RandomTargets
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.study.cases import ORACLE_GRID, Case
 from mjcyl.tasks import TASKS
 
 SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the lab's ratio, 0.05 rad/s at 2 mrad
 
-# One axis at a time, the others nominal, perfect sensing but on the sensor axes.
-SWEEPS: dict[str, tuple[float, ...]] = {
+# One axis at a time, the others nominal, perfect sensing but on the sensor axes. The docs' study
+# (scripts/robustness_study.py, docs/robustness.md) plays STUDY_SWEEPS; `mjcyl robustness` plays SWEEPS, those
+# with the bench's wider sensor axes (issue 31): latency to 4 steps, and every latency with the lab's noise too.
+STUDY_SWEEPS: dict[str, tuple[float, ...]] = {
     "mass": (0.015, 0.0175, 0.020, 0.0225, 0.025),  # kg: ±25 %
     "a": (0.028, 0.030, 0.032, 0.034, 0.036),  # m
     "tau_max": (0.8e-3, 0.9e-3, 1.0e-3, 1.1e-3, 1.2e-3),  # N m: ±20 %
     "viscous": (0.0, 1e-5, 2e-5, 3e-5),  # N m s/rad
     "rolling_resistance": (0.0, 1e-4, 2e-4, 3e-4, 4e-4, 5e-4),  # m
-    "sigma_theta": (0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3),  # rad (σω = 25 σθ)
+    "sigma_theta": (0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3),  # rad (σω = 25 σθ): 0 to 2.5 x the lab's
     "latency": (0, 1, 2, 3),  # control steps of 10 ms
     "actuator_lag": (0.0, 0.005, 0.01, 0.015, 0.02),  # s
+}
+SWEEPS: dict[str, tuple[float, ...]] = {
+    **STUDY_SWEEPS,
+    "latency": (0, 1, 2, 3, 4),  # control steps: 0-40 ms, RealAIGym's delay range
+    "latency_noisy": (0, 1, 2, 3, 4),  # the same with the lab's sensor noise (mjcyl.lab.LAB)
 }
 UNITS = {
     "mass": "kg",
@@ -58,6 +65,7 @@ UNITS = {
     "rolling_resistance": "m",
     "sigma_theta": "rad",
     "latency": "steps",
+    "latency_noisy": "steps",
     "actuator_lag": "s",
     "torque_response": "",
     "torque_noise": "N m",
@@ -79,9 +87,15 @@ def run_case(case: Case) -> dict:
     if case.controller == "oracle":
         plant = case.true_plant()  # an oracle's case holds no lag: Case.oracle()
         env = EllipticCylinderEnv(
-            task=case.task, backend=case.backend, plant=plant, episode_steps=case.steps, theta0=case.theta0
+            task=case.task,
+            backend=case.backend,
+            plant=plant,
+            episode_steps=case.steps,
+            theta0=case.theta0,
+            theta_ref=case.theta_ref,
+            omega0=case.omega0,
         )
-        solution = cached_solve(plant, env.theta0, env.theta_ref, shape=ORACLE_GRID, progress=False)
+        solution = cached_solve(plant, env.theta0, env.theta_ref, shape=case.oracle_shape(), progress=False)
         controller = DPController(solution, plant)
         traj = rollout(env, controller)
     else:
@@ -94,6 +108,8 @@ def run_case(case: Case) -> dict:
             episode_steps=case.steps,
             disturbance=case.disturbance(),
             theta0=case.theta0,
+            theta_ref=case.theta_ref,
+            omega0=case.omega0,
         )
         try:
             controller = designed(case, action_type)
@@ -148,7 +164,12 @@ def designed(case: Case, action_type: str):
     from mjcyl.control.factory import build, resolve
     from mjcyl.control.shipped import ALGORITHMS
 
-    task = TASKS[case.task] if case.theta0 is None else TASKS[case.task]._replace(theta0=case.theta0)
+    task = TASKS[case.task]
+    task = task._replace(
+        theta0=task.theta0 if case.theta0 is None else case.theta0,
+        theta_ref=task.theta_ref if case.theta_ref is None else case.theta_ref,
+        omega0=case.omega0,
+    )
     what = (case.controller, case.policy, case.policy_sha256, case.source_sha256, task, action_type)
     if what not in _DESIGNED:
         if case.controller in ALGORITHMS:  # a network: one thread, as the pool runs cases side by side
@@ -204,6 +225,11 @@ def sweep_case(controller: str, task: str, backend: str, axis: str, value: float
         return Case(controller, task, backend, sigma_theta=value, sigma_omega=SIGMA_OMEGA_PER_THETA * value, **common)
     if axis == "latency":
         return Case(controller, task, backend, latency=int(value), **common)
+    if axis == "latency_noisy":
+        sigma_theta, sigma_omega = LAB.sensor_noise
+        return Case(
+            controller, task, backend, latency=int(value), sigma_theta=sigma_theta, sigma_omega=sigma_omega, **common
+        )
     if axis == "torque_response":
         return Case(controller, task, backend, torque_response=float(value), **common)
     if axis == "torque_noise":
@@ -230,6 +256,29 @@ def lab_cases(controller: str, task: str, backend: str, lab: LabSet = LAB, **com
     ]
 
 
+def target_cases(controller: str, task: str, backend: str, targets: RandomTargets = TARGETS, **common) -> list[Case]:
+    """The random-target set's cases: each triple's cylinder (its actuator lag included), start and
+    target, with the set's sensor."""
+    sigma_theta, sigma_omega = targets.sensor_noise
+    return [
+        Case(
+            controller,
+            task,
+            backend,
+            plant=tuple(sorted(triple.cylinder.items())),
+            sigma_theta=sigma_theta,
+            sigma_omega=sigma_omega,
+            latency=targets.latency,
+            seed=i,
+            theta0=triple.theta0,
+            theta_ref=triple.theta_ref,
+            omega0=triple.omega0,
+            **common,
+        )
+        for i, triple in enumerate(targets.triples())
+    ]
+
+
 def robustness(
     controller: str,
     task: str,
@@ -240,14 +289,17 @@ def robustness(
     lab: LabSet = LAB,
     lab_size: int | None = None,
     sweeps: dict[str, tuple[float, ...]] | None = None,
+    targets: int = 0,
+    target_set: RandomTargets = TARGETS,
     executor: str = "local",
     workers: int = 1,
     address: str | None = None,
     progress: bool = True,
 ) -> dict:
     """Run (or read back from `out`) every case of the study for one controller, task and backend,
-    and return the summary: each sweep point and the lab set's rates (see module doc). `lab_size`
-    plays the first that many of the lab set's cylinders (default all); `sweeps` replaces SWEEPS."""
+    and return the summary: each sweep point and the lab set's and random-target set's rates and cases
+    (see module doc). `lab_size` plays the first that many of `lab`'s cylinders (default all), `targets`
+    the first that many of `target_set`'s triples (default none); `sweeps` replaces SWEEPS."""
     from mjcyl.study.cells import load_cell
     from mjcyl.study.executors import run_cells
 
@@ -261,9 +313,10 @@ def robustness(
         for value in values
     ]
     lab_run = lab_cases(controller, task, backend, lab, **common)[:lab_size]
-    played = [case for *_, case in points] + lab_run
+    target_run = target_cases(controller, task, backend, target_set, **common)[:targets]
+    played = [case for *_, case in points] + lab_run + target_run
     cases = list({c.key: c for c in [*played, *(c.oracle() for c in played)]}.values())
-    labels = _labels(points, lab_run)
+    labels = _labels(points, lab_run, target_run)
     if progress:
         print(cost_line(cases, Path(out), workers, backend), file=sys.stderr)
     desc = f"robustness {controller} {task} {backend}"
@@ -282,7 +335,9 @@ def robustness(
             "settling_time": r["settling_time"],
             "torque_variation": r.get("torque_variation"),  # None in cases stored before it was measured
             "failed": r.get("failed"),  # why the controller failed the episode, where it did
+            "broke": r.get("broke"),  # "airborne" or "slipping" where the contact broke
             "oracle_ise": oracle["ise"],
+            "oracle_broke": oracle.get("broke"),
         }
 
     summary: dict = {
@@ -293,13 +348,12 @@ def robustness(
         "backend": backend,
         "nominal": {k: v for k, v in NOMINAL.to_dict().items() if k != "g"},
         "success": f"|theta - theta_ref| <= {SETTLE_BAND} rad from some time <= {SUCCESS_BY} s to the end",
-        "oracle": f"the DP ({ORACLE_GRID[0]} x {ORACLE_GRID[1]}) solved for the case's cylinder without its "
-        "actuator lag; full state, no noise",
+        "oracle": f"the DP ({ORACLE_GRID[0]} x {ORACLE_GRID[1]}; a random target's with more θ nodes for its span) "
+        "solved for the case's cylinder without its actuator lag; full state, no noise",
         "sweeps": [{"axis": axis, "value": value, **scored(case)} for axis, value, case in points],
     }
     if lab_run:
         rows = [scored(case) for case in lab_run]
-        ratio = np.array([row["ise"] / row["oracle_ise"] for row in rows])
         summary["lab_set"] = {
             "n": len(lab_run),
             "seed": lab.seed,
@@ -307,13 +361,33 @@ def robustness(
             "sensor_noise": list(lab.sensor_noise),
             "latency": lab.latency,
             "actuator_lag": lab.actuator_lag,
-            "success_rate": float(np.mean([row["success"] for row in rows])),
-            "ise_ratio_median": float(np.median(ratio)),
-            "ise_ratio_p90": float(np.percentile(ratio, 90)),
-            "failed": [i for i, row in enumerate(rows) if not row["success"]],
-            "torque_variation_median": _median([row["torque_variation"] for row in rows]),
+            **_rates(rows),
             # each cylinder's case, as the sweeps' points: what a reader re-scores without the cells
             "cases": [{"cylinder": dict(case.plant), **row} for case, row in zip(lab_run, rows, strict=True)],
+        }
+    if target_run:
+        rows = [scored(case) for case in target_run]
+        summary["targets"] = {
+            "n": len(target_run),
+            "seed": target_set.seed,
+            "ranges": {name: [low, high] for name, low, high in target_set.ranges},
+            "reach": target_set.reach,
+            "omega_max": target_set.omega_max,
+            "sensor_noise": list(target_set.sensor_noise),
+            "latency": target_set.latency,
+            **_rates(rows),
+            "broke": sum(row["broke"] is not None for row in rows),
+            "oracle_broke": sum(row["oracle_broke"] is not None for row in rows),
+            "cases": [
+                {
+                    "cylinder": dict(case.plant),
+                    "theta0": case.theta0,
+                    "omega0": case.omega0,
+                    "theta_ref": case.theta_ref,
+                    **row,
+                }
+                for case, row in zip(target_run, rows, strict=True)
+            ],
         }
     return summary
 
@@ -351,15 +425,31 @@ def cost_line(cases: list[Case], out: Path, workers: int, backend: str) -> str:
     )
 
 
-def _labels(points: list[tuple[str, float, Case]], lab_run: list[Case]) -> dict[str, str]:
-    """What each case is, for the progress bar: its sweep point or lab cylinder, and the oracles' too."""
+def _rates(rows: list[dict]) -> dict:
+    """A set's figures over its cases' scores: the share of successes, the ISE's ratio to each case's
+    oracle (median, p90), which cases failed and the median torque variation."""
+    ratio = np.array([row["ise"] / row["oracle_ise"] for row in rows])
+    return {
+        "success_rate": float(np.mean([row["success"] for row in rows])),
+        "ise_ratio_median": float(np.median(ratio)),
+        "ise_ratio_p90": float(np.percentile(ratio, 90)),
+        "failed": [i for i, row in enumerate(rows) if not row["success"]],
+        "torque_variation_median": _median([row["torque_variation"] for row in rows]),
+    }
+
+
+def _labels(points: list[tuple[str, float, Case]], lab_run: list[Case], target_run: list[Case]) -> dict[str, str]:
+    """What each case is, for the progress bar: its sweep point, lab cylinder or random target, and the
+    oracles' too."""
     labels: dict[str, str] = {}
     for axis, value, case in points:
         nominal = not case.plant and not case.sigma_theta and not case.latency and case.disturbance() is None
         labels.setdefault(case.key, "nominal" if nominal else f"{axis} {value:g} {UNITS[axis]}")
     for i, case in enumerate(lab_run):
         labels[case.key] = f"lab cylinder {i}"
-    for case in [*(c for *_, c in points), *lab_run]:
+    for i, case in enumerate(target_run):
+        labels[case.key] = f"random target {i}"
+    for case in [*(c for *_, c in points), *lab_run, *target_run]:
         oracle = case.oracle()
         labels.setdefault(oracle.key, "oracle, nominal" if not oracle.plant else f"oracle, {labels[case.key]}")
     return labels
@@ -389,7 +479,8 @@ def table(summary: dict) -> str:
     lab = summary.get("lab_set")
     if lab:
         lines.append(
-            f"  lab set ({lab['n']} cylinders, noise {lab['sensor_noise'][0]:g} rad / {lab['sensor_noise'][1]:g} rad/s,"
+            f"  lab set (seed {lab['seed']}, {lab['n']} cylinders, noise {lab['sensor_noise'][0]:g} rad /"
+            f" {lab['sensor_noise'][1]:g} rad/s,"
             f" latency {lab['latency']} step, lag {lab['actuator_lag'] * 1e3:g} ms): success {lab['success_rate']:.0%},"
             f" ISE / oracle median {lab['ise_ratio_median']:.2f}, p90 {lab['ise_ratio_p90']:.2f}"
             + (
@@ -397,6 +488,14 @@ def table(summary: dict) -> str:
                 if lab.get("torque_variation_median") is not None
                 else ""
             )
+        )
+    targets = summary.get("targets")
+    if targets:
+        lines.append(
+            f"  random targets ({targets['n']} cylinders, starts and targets up to {targets['reach']:.3g} rad away, the"
+            f" lab's sensor): success {targets['success_rate']:.0%}, ISE / oracle median"
+            f" {targets['ise_ratio_median']:.2f}, p90 {targets['ise_ratio_p90']:.2f}, contact broken in"
+            f" {targets['broke']} (the oracle's in {targets['oracle_broke']})"
         )
     return "\n".join(lines)
 
