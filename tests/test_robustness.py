@@ -134,13 +134,14 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
             "ise",
             "settling_time",
             "torque_variation",
+            "torque_step_std",
             "oracle_ise",
             "failed",
             "broke",
             "oracle_broke",
         }
         assert row["failed"] is None and row["broke"] is None and row["oracle_broke"] is None
-        assert row["oracle_ise"] < row["ise"] and row["torque_variation"] > 0
+        assert row["oracle_ise"] < row["ise"] and row["torque_variation"] > 0 and 0 < row["torque_step_std"] < 2
     lab = summary["lab_set"]
     assert lab["n"] == 1 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
     (case,) = lab["cases"]  # per cylinder: its values and its episode's scores

@@ -334,6 +334,7 @@ def robustness(
             "ise": r["ise"],
             "settling_time": r["settling_time"],
             "torque_variation": r.get("torque_variation"),  # None in cases stored before it was measured
+            "torque_step_std": r.get("metrics", {}).get("torque_step_std"),  # std(Δτ)/τ_max, RealAIGym's smoothness
             "failed": r.get("failed"),  # why the controller failed the episode, where it did
             "broke": r.get("broke"),  # "airborne" or "slipping" where the contact broke
             "oracle_ise": oracle["ise"],
@@ -435,6 +436,7 @@ def _rates(rows: list[dict]) -> dict:
         "ise_ratio_p90": float(np.percentile(ratio, 90)),
         "failed": [i for i, row in enumerate(rows) if not row["success"]],
         "torque_variation_median": _median([row["torque_variation"] for row in rows]),
+        "torque_step_std_median": _median([row["torque_step_std"] for row in rows]),
     }
 
 
@@ -466,7 +468,8 @@ def table(summary: dict) -> str:
         f"{name} designed for the nominal cylinder, on {summary['task']} ({summary['backend']})"
         + (", late readings carried to now by the nominal model" if summary.get("predict") else ""),
         f"  success: {summary['success']}; oracle: {summary['oracle']}",
-        f"  {'axis':<19}{'value':>10}  {'success':>7}{'ISE':>10}{'x oracle':>10}{'settling [s]':>14}{'variation':>11}",
+        f"  {'axis':<19}{'value':>10}  {'success':>7}{'ISE':>10}{'x oracle':>10}{'settling [s]':>14}{'variation':>11}"
+        f"{'std(Δτ)/τmax':>13}",
     ]
     for row in summary["sweeps"]:
         settling = "never" if row["settling_time"] is None else f"{row['settling_time']:.2f}"
@@ -475,6 +478,7 @@ def table(summary: dict) -> str:
             f"  {row['axis']:<19}{row['value']:>10.4g}  {'yes' if row['success'] else 'NO':>7}"
             f"{row['ise']:>10.4g}{row['ise'] / row['oracle_ise']:>10.2f}{settling:>14}"
             + (f"{variation:>11.1f}" if variation is not None else f"{'–':>11}")
+            + (f"{row['torque_step_std']:>13.3f}" if row.get("torque_step_std") is not None else f"{'–':>13}")
         )
     lab = summary.get("lab_set")
     if lab:
@@ -488,13 +492,19 @@ def table(summary: dict) -> str:
                 if lab.get("torque_variation_median") is not None
                 else ""
             )
+            + (
+                f", std(Δτ)/τ_max median {lab['torque_step_std_median']:.3f}"
+                if lab.get("torque_step_std_median") is not None
+                else ""
+            )
         )
     targets = summary.get("targets")
     if targets:
         lines.append(
             f"  random targets ({targets['n']} cylinders, starts and targets up to {targets['reach']:.3g} rad away, the"
             f" lab's sensor): success {targets['success_rate']:.0%}, ISE / oracle median"
-            f" {targets['ise_ratio_median']:.2f}, p90 {targets['ise_ratio_p90']:.2f}, contact broken in"
+            f" {targets['ise_ratio_median']:.2f}, p90 {targets['ise_ratio_p90']:.2f}, std(Δτ)/τ_max median"
+            f" {targets['torque_step_std_median']:.3f}, contact broken in"
             f" {targets['broke']} (the oracle's in {targets['oracle_broke']})"
         )
     return "\n".join(lines)
