@@ -374,8 +374,8 @@ def check_floor(reward_floor: float) -> float:
 
 def contact_charge(
     reward: Callable,
-    theta_ref: float,
-    theta0: float,
+    theta_ref: ArrayLike,
+    theta0: ArrayLike,
     floor: float,
     episode_steps: int,
     penalty: ArrayLike,
@@ -384,7 +384,7 @@ def contact_charge(
 ) -> ArrayLike:
     """n · r_worst − k · r_best (the env's Rewards): with it the return of an episode cut at step k is at most
     n · r_worst less each step's shortfall from r_best. Floats or arrays (one env, or the vector env's)."""
-    best = max(float(reward(theta_ref, 0.0, 0.0, theta_ref, theta0)[0]), floor)  # each reward's greatest
+    best = max(float(np.max(reward(theta_ref, 0.0, 0.0, theta_ref, theta0)[0])), floor)  # each reward's greatest
     if math.isfinite(floor):
         worst = floor
     else:  # unbounded below: the broken state held, and never above standing still at the start

@@ -86,18 +86,29 @@ class RandomTargets:
     def triples(self) -> list[Triple]:
         rng = np.random.default_rng(self.seed)
         drawn = {name: rng.uniform(low, high, self.n) for name, low, high in self.ranges}
-        theta0 = rng.uniform(0.0, math.pi, self.n)
-        omega0 = np.where(rng.random(self.n) < 0.5, 0.0, rng.uniform(-self.omega_max, self.omega_max, self.n))
-        pick = rng.random(self.n)
-        out = []
+        theta0, omega0, theta_ref = self.draw(rng, self.n)
+        return [
+            Triple(
+                {name: float(v[i]) for name, v in drawn.items()},
+                float(theta0[i]),
+                float(omega0[i]),
+                float(theta_ref[i]),
+            )
+            for i in range(self.n)
+        ]
+
+    def draw(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """n starts and targets (θ0, ω0, θ_ref) as the triples' are drawn (a training env's episodes too)."""
+        theta0 = rng.uniform(0.0, math.pi, n)
+        omega0 = np.where(rng.random(n) < 0.5, 0.0, rng.uniform(-self.omega_max, self.omega_max, n))
+        pick = rng.random(n)
         quarter = 0.5 * math.pi
-        for i in range(self.n):
+        theta_ref = np.empty(n)
+        for i in range(n):
             lo, hi = math.ceil((theta0[i] - self.reach) / quarter), math.floor((theta0[i] + self.reach) / quarter)
             ks = [k for k in range(lo, hi + 1) if abs(k * quarter - theta0[i]) >= 0.1]
-            k = ks[min(int(pick[i] * len(ks)), len(ks) - 1)]
-            cylinder = {name: float(values[i]) for name, values in drawn.items()}
-            out.append(Triple(cylinder, float(theta0[i]), float(omega0[i]), k * quarter))
-        return out
+            theta_ref[i] = ks[min(int(pick[i] * len(ks)), len(ks) - 1)] * quarter
+        return theta0, omega0, theta_ref
 
 
 TARGETS = RandomTargets()

@@ -47,9 +47,12 @@ from mjcyl.env import (
     contact_charge,
     make_plant,
 )
+from mjcyl.lab import RandomTargets
 from mjcyl.tasks import Task, get_task
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 from mjcyl.wrappers import check_ranges
+
+REWARD_SPAN = 0.5 * math.pi  # rad: with random targets, the rewards' angle term is in units of h2v's distance
 
 
 @dataclass(frozen=True)
@@ -94,7 +97,9 @@ class AnalyticVectorEnv(VectorEnv):
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
     first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
     lag is drawn uniformly from 0…`latency` steps at its episode's start. Starts: `starts` (None: the
-    task's start at rest).
+    task's start at rest), or with `targets` (an `mjcyl.lab.RandomTargets`) each episode's start and
+    target drawn as that set's are (the observation's θ_ref is each env's; the rewards' angle term is
+    then in units of REWARD_SPAN, a quarter turn, whatever the target's distance).
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012
@@ -118,6 +123,7 @@ class AnalyticVectorEnv(VectorEnv):
         latency: int = 0,
         previous_action: bool = False,
         latency_mix: bool = False,
+        targets: RandomTargets | None = None,
         backend: str = "analytic",
         **parameters,
     ) -> None:
@@ -140,6 +146,8 @@ class AnalyticVectorEnv(VectorEnv):
             raise ValueError("latency_mix draws each episode's lag from 0…latency: give latency >= 1 too")
         if len(sensor_noise) != 2 or not all(math.isfinite(s) and s >= 0 for s in sensor_noise):
             raise ValueError(f"sensor_noise must be (sigma_theta, sigma_omega), finite and >= 0, got {sensor_noise!r}")
+        if targets is not None and starts is not None:
+            raise ValueError("targets draw each episode's start with its target: give starts or targets, not both")
         spec = get_task(task)
         self.base_plant = make_plant(plant, **parameters)
         self.ranges = check_ranges(ranges or {}, self.base_plant)
@@ -148,7 +156,11 @@ class AnalyticVectorEnv(VectorEnv):
         self.theta0, self.theta_ref = spec.theta0, spec.theta_ref
         self.reward_fn, self.reward_scale = rewards.REWARDS[reward], float(reward_scale)
         self.reward_floor = check_floor(reward_floor)
-        self.episode_steps, self.starts = episode_steps, starts
+        self.episode_steps, self.starts, self.targets = episode_steps, starts, targets
+        # each env's episode: its target, and the θ0 its reward's angle term is scaled by (the task's, or
+        # with targets a quarter turn short of each target: the same units whatever the target's distance)
+        self.theta_refs = np.full(num_envs, spec.theta_ref)
+        self.reward_theta0 = np.full(num_envs, spec.theta0)
         self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
         self.previous_action = bool(previous_action)
         self.latency_mix = bool(latency_mix)
@@ -191,7 +203,7 @@ class AnalyticVectorEnv(VectorEnv):
         start = self._advance(command)
         self.steps += 1
         with np.errstate(all="ignore"):  # a diverged env's numbers are masked out below
-            reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_ref, self.theta0)
+            reward, terms = self.reward_fn(self.theta, self.omega, tau, self.theta_refs, self.reward_theta0)
             info = self._state_info(tau.copy())
             info["contact"] = self._substep_contact(info["contact"], start, command)
         nonfinite = self._nonfinite()
@@ -298,8 +310,8 @@ class AnalyticVectorEnv(VectorEnv):
         penalty = terms["reward_angle"] + terms["reward_velocity"] + terms["reward_torque"]
         charge = contact_charge(
             self.reward_fn,
-            self.theta_ref,
-            self.theta0,
+            self.theta_refs,
+            self.reward_theta0,
             self.reward_floor,
             self.episode_steps,
             penalty,
@@ -342,6 +354,9 @@ class AnalyticVectorEnv(VectorEnv):
         self.steps[index] = 0
         self.last_command[index] = 0.0
         self.theta[index], self.omega[index] = self.theta0, 0.0
+        if self.targets is not None:
+            self.theta[index], self.omega[index], self.theta_refs[index] = self.targets.draw(rng, index.size)
+            self.reward_theta0[index] = self.theta_refs[index] - REWARD_SPAN
         self.x[index], self.time[index] = 0.0, 0.0
         self.actuator = tuple(np.array(q, dtype=float) for q in self.actuator)  # advance may give read-only views
         for q in self.actuator:
@@ -367,7 +382,7 @@ class AnalyticVectorEnv(VectorEnv):
 
     def _observation(self) -> np.ndarray:
         seen = self._readings[self.latency - self.lag, self._all]  # each env's lag steps ago
-        columns = [seen[:, 0], seen[:, 1], np.full(self.num_envs, self.theta_ref)]
+        columns = [seen[:, 0], seen[:, 1], self.theta_refs.copy()]
         if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
             columns.append(self.last_command)
         return np.stack(columns, axis=1).astype(np.float32)

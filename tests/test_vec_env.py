@@ -11,6 +11,7 @@ import pytest
 from analytic import EllipticCylinder
 from mjcyl import ENV_ID
 from mjcyl.env import EllipticCylinderEnv
+from mjcyl.lab import RandomTargets
 from mjcyl.tasks import TASKS
 from mjcyl.vec_env import AnalyticVecEnv, AnalyticVectorEnv, Starts
 from mjcyl.vec_mujoco import MujocoVectorEnv
@@ -80,6 +81,42 @@ def test_bad_input_raises():
         venv.set_attr("reward_scale", 0.5, indices=[0])
     venv.set_attr("reward_scale", 0.5)
     assert venv.get_attr("reward_scale") == [0.5, 0.5]
+
+
+def test_random_targets_each_env_steps_like_an_env_built_for_its_start_and_target():
+    """With `targets`, each env's episode starts and aims where the set's draw says: env i against a
+    single env with that start, target and the rewards' quarter-turn span (its θ0 a quarter turn off
+    the target, its start given at reset), action for action; a time limit draws anew."""
+    targets = RandomTargets(omega_max=4.0)
+    venv = AnalyticVectorEnv(64, "h2v", targets=targets, episode_steps=60, action_type="continuous")
+    obs, info = venv.reset(seed=9)
+    theta0, omega0, theta_ref = targets.draw(np.random.default_rng(9), 64)  # the env's generator, seeded so
+    np.testing.assert_array_equal(info["theta"], theta0)
+    np.testing.assert_array_equal(info["omega"], omega0)
+    np.testing.assert_array_equal(obs[:, 2], theta_ref.astype(np.float32))
+    assert len(set(np.round(theta_ref / (np.pi / 2)))) > 6 and (omega0 == 0).any() and (omega0 != 0).any()
+    envs = []
+    for i in range(64):
+        env = EllipticCylinderEnv(
+            task="h2v",
+            backend="analytic",
+            action_type="continuous",
+            theta0=theta_ref[i] - np.pi / 2,
+            theta_ref=theta_ref[i],
+            episode_steps=60,
+        )
+        env.reset(options={"theta0": theta0[i], "omega0": omega0[i]})
+        envs.append(env)
+    actions = np.random.default_rng(4).uniform(-1, 1, size=(59, 64))
+    for step in actions:
+        obs, reward, _, _, info = venv.step(step)
+        single = [env.step(np.array([a]))[:2] for env, a in zip(envs, step, strict=True)]
+        np.testing.assert_allclose(obs[:, :2], [o[:2] for o, _ in single], atol=1e-5)
+        np.testing.assert_allclose(reward, [r for _, r in single], rtol=1e-9)
+    obs, _, _, truncated, info = venv.step(np.zeros(64))
+    assert truncated.all() and not np.array_equal(obs[:, 2], theta_ref.astype(np.float32))  # new targets
+    with pytest.raises(ValueError, match="give starts or targets, not both"):
+        AnalyticVectorEnv(2, targets=targets, starts=Starts(0.0, 1.0, 1e-3))
 
 
 LAB_RANGES = {"mass": (0.015, 0.025), "a": (0.028, 0.036), "tau_max": (0.8e-3, 1.2e-3), "viscous": (0.0, 3e-5)}
