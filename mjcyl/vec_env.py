@@ -49,7 +49,7 @@ from mjcyl.env import (
 )
 from mjcyl.lab import RandomTargets
 from mjcyl.tasks import Task, get_task
-from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
+from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS, MAX_HISTORY
 from mjcyl.wrappers import check_ranges
 
 REWARD_SPAN = 0.5 * math.pi  # rad: with random targets, the rewards' angle term is in units of h2v's distance
@@ -79,7 +79,9 @@ class AnalyticVectorEnv(VectorEnv):
     """`num_envs` analytic envs in one numpy state (a Gymnasium `VectorEnv`).
 
     Observations [θ, θ̇, θ_ref] (float32) as the sensor gives them, with `previous_action` a fourth:
-    the torque the last action asked for, in τ_max (−1/0/+1 for discrete; 0 at a start); actions as the env's
+    the torque the last action asked for, in τ_max (−1/0/+1 for discrete; 0 at a start); with
+    `history` H, [θ_ref, the last H angle readings newest first, the last H such torques last first]
+    (mjcyl.control.features.BenchInputs; a start fills the readings with its first); actions as the env's
     (`action_type` "discrete": 0/1/2 → −τ_max/0/+τ_max, with a field 90° behind the magnet, off, 90°
     ahead; "continuous": a torque in units of each env's own τ_max, saturated at ±1, or with a field its
     angle ψ in units of π; with `action_units="si"` in N m or rad).
@@ -96,7 +98,8 @@ class AnalyticVectorEnv(VectorEnv):
     ({name: (low, high)}, SI) drawn uniformly at its start; the sensor adds N(0, σ²) noise to θ and θ̇
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
     first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
-    lag is drawn uniformly from 0…`latency` steps at its episode's start. Starts: `starts` (None: the
+    lag is drawn uniformly from 0…`latency` steps at its episode's start, and with `noise_mix` its noise's
+    σ from U(0, 1) × `sensor_noise`. Starts: `starts` (None: the
     task's start at rest), or with `targets` (an `mjcyl.lab.RandomTargets`) each episode's start and
     target drawn as that set's are (the observation's θ_ref is each env's; the rewards' angle term is
     then in units of REWARD_SPAN, a quarter turn, whatever the target's distance).
@@ -124,6 +127,8 @@ class AnalyticVectorEnv(VectorEnv):
         previous_action: bool = False,
         latency_mix: bool = False,
         targets: RandomTargets | None = None,
+        history: int = 0,
+        noise_mix: bool = False,
         backend: str = "analytic",
         **parameters,
     ) -> None:
@@ -146,6 +151,8 @@ class AnalyticVectorEnv(VectorEnv):
             raise ValueError("latency_mix draws each episode's lag from 0…latency: give latency >= 1 too")
         if len(sensor_noise) != 2 or not all(math.isfinite(s) and s >= 0 for s in sensor_noise):
             raise ValueError(f"sensor_noise must be (sigma_theta, sigma_omega), finite and >= 0, got {sensor_noise!r}")
+        if history and (previous_action or not (isinstance(history, int) and 2 <= history <= MAX_HISTORY)):
+            raise ValueError(f"history: 0 (off) or 2 to {MAX_HISTORY} readings, which carry the commands too")
         if targets is not None and starts is not None:
             raise ValueError("targets draw each episode's start with its target: give starts or targets, not both")
         spec = get_task(task)
@@ -164,10 +171,13 @@ class AnalyticVectorEnv(VectorEnv):
         self.sigma, self.latency = np.array(sensor_noise, dtype=float), latency
         self.previous_action = bool(previous_action)
         self.latency_mix = bool(latency_mix)
+        self.noise_mix = bool(noise_mix)
+        self.noise = np.ones((num_envs, 1))  # each env's share of sensor_noise this episode (noise_mix)
         self.lag = np.full(num_envs, latency)  # each env's latency this episode
 
         big = np.finfo(np.float32).max
-        size = 4 if self.previous_action else 3
+        self.history = history
+        size = 1 + 2 * history if history else 4 if self.previous_action else 3
         self.single_observation_space = gym.spaces.Box(-big, big, shape=(size,), dtype=np.float32)
         self.single_action_space = action_space(action_type, action_units, self.base_plant)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -183,7 +193,8 @@ class AnalyticVectorEnv(VectorEnv):
         self.actuator = tuple(np.zeros(num_envs) for _ in range(self.base_plant.actuator_size))
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.last_command = np.zeros(num_envs)  # the last action's torque in τ_max (previous_action)
-        self._readings = np.zeros((latency + 1, num_envs, 2))  # the sensor's, oldest first
+        self._readings = np.zeros((latency + max(history, 1), num_envs, 2))  # the sensor's, oldest first
+        self._commands = np.zeros((max(history, 1), num_envs))  # the last actions' torques in τ_max, oldest first
         self._all = np.arange(num_envs)  # every env's index, for the calls that act on them all
         self._obs = self._observation()  # the last one returned: a diverged env's again, as the env does
 
@@ -200,6 +211,8 @@ class AnalyticVectorEnv(VectorEnv):
     def step(self, actions):
         command, tau = self._command(actions)
         self.last_command = tau / self.plant.tau_max
+        self._commands[:-1] = self._commands[1:]
+        self._commands[-1] = self.last_command
         start = self._advance(command)
         self.steps += 1
         with np.errstate(all="ignore"):  # a diverged env's numbers are masked out below
@@ -353,6 +366,7 @@ class AnalyticVectorEnv(VectorEnv):
             self.safe[index] = safe_speeds(self.plant.take(index))
         self.steps[index] = 0
         self.last_command[index] = 0.0
+        self._commands[:, index] = 0.0
         self.theta[index], self.omega[index] = self.theta0, 0.0
         if self.targets is not None:
             self.theta[index], self.omega[index], self.theta_refs[index] = self.targets.draw(rng, index.size)
@@ -367,13 +381,15 @@ class AnalyticVectorEnv(VectorEnv):
             self.theta[explore], self.omega[explore] = s.sample(rng, explore.size, self.plant.take(explore).cylinder)
         if self.latency_mix:
             self.lag[index] = rng.integers(0, self.latency + 1, index.size)
+        if self.noise_mix:
+            self.noise[index, 0] = rng.uniform(0.0, 1.0, index.size)
         self._sense(index, fill=True)
 
     def _sense(self, index: np.ndarray, fill: bool) -> None:
         """The sensor reads the envs at `index`: fill their history with it (a start), or push it."""
         reading = np.stack([self.theta[index], self.omega[index]], axis=1)
         if self.sigma.any():
-            reading += self.np_random.normal(0.0, 1.0, reading.shape) * self.sigma
+            reading += self.np_random.normal(0.0, 1.0, reading.shape) * self.sigma * self.noise[index]
         if fill:
             self._readings[:, index] = reading
         else:  # every env at once
@@ -381,7 +397,11 @@ class AnalyticVectorEnv(VectorEnv):
             self._readings[-1] = reading
 
     def _observation(self) -> np.ndarray:
-        seen = self._readings[self.latency - self.lag, self._all]  # each env's lag steps ago
+        newest = len(self._readings) - 1 - self.lag  # each env's reading, lag steps ago
+        if self.history:  # θ_ref, the angle readings newest first, the commands last first (BenchInputs)
+            angles = self._readings[newest - np.arange(self.history)[:, None], self._all, 0]
+            return np.concatenate([self.theta_refs[None], angles, self._commands[::-1]]).T.astype(np.float32)
+        seen = self._readings[newest, self._all]
         columns = [seen[:, 0], seen[:, 1], self.theta_refs.copy()]
         if self.previous_action:  # with latency the reading lags the action: (reading, last action) is Markov again
             columns.append(self.last_command)

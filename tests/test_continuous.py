@@ -153,3 +153,34 @@ def test_td3_latency_trains_on_episodes_zero_or_one_step_late(tmp_path):
     assert mujoco["timesteps"] >= 1000  # MuJoCo's vector env has the sensor and its mix too (mjcyl.vec_mujoco)
     with pytest.raises(ValueError, match="train on a vector env only"):  # one analytic env is the scalar env
         train("v2v", config=tiny("td3-latency").replace(n_envs=1), timesteps=1000, out=tmp_path / "1", progress=False)
+
+
+@pytest.mark.slow
+def test_a_history_policy_trains_on_random_targets_and_is_read_back_with_its_history(tmp_path):
+    """TD3 on BenchInputs (8 readings), each episode a drawn cylinder, start and target, 0-4 steps late
+    and 0-1 x the lab's noise: it trains, evaluates on held-out cylinders from the task's start, and its
+    best.zip plays through the safe reader with its history, as SB3's own load plays it."""
+    from mjcyl.lab import BENCH_RANGES, LAB
+
+    config = tiny("td3").replace(
+        inputs="bench",
+        history=8,
+        targets=True,
+        explore_fraction=0.0,
+        ranges=BENCH_RANGES,
+        sensor_noise=LAB.sensor_noise,
+        noise_mix=True,
+        latency=4,
+        latency_mix=True,
+        eval_cylinders=2,
+    )
+    summary = train("h2v", config=config, timesteps=1000, out=tmp_path, progress=False)
+    assert summary["timesteps"] >= 1000 and len(rows(tmp_path / "eval.csv")) == 1
+    env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", episode_steps=200)
+    controller = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2, env.tau_max)
+    trusted = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2, env.tau_max, trust=True)
+    assert controller.history == trusted.history == 8
+    np.testing.assert_array_equal(rollout(env, trusted).tau, rollout(env, controller).tau)
+    for wrong in ({"history": 8}, {"inputs": "bench"}, {"targets": True}):
+        with pytest.raises(ValueError, match=r"go together|explore_fraction"):
+            get_config("td3").replace(**wrong)

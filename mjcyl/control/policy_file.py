@@ -10,8 +10,8 @@ of them SB3 writes readable copies of the fields, which say the network's archit
 weights through `torch.load(weights_only=True)`, which loads tensors and refuses anything else. It
 rebuilds the network with SB3's own classes (a DQN's `QNetwork`; SAC's, TD3's or PPO's whole
 policy) from an architecture it checks against what it knows how to build (MLPs of whitelisted
-activations on the flat observation or on mjcyl.control.features.TaskScaling, plain numbers and
-flags), so the actions are those SB3's load would give, bit for bit. The algorithm is the policy
+activations on the flat observation or on mjcyl.control.features.TaskScaling or BenchInputs, plain
+numbers and flags), so the actions are those SB3's load would give, bit for bit. The algorithm is the policy
 class's (PPO's is SB3's ActorCriticPolicy). A file it cannot read that way is refused with a
 message naming `--trust-policy`, which loads it with SB3 for a user who trusts its author.
 """
@@ -31,6 +31,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from mjcyl.timing import MAX_HISTORY
+
 # A shipped policy is at most ~3 MB inflated (TD3's actor, critics and their targets); these bounds are
 # ten times what any policy here has, and keep a hostile file's reading under ~300 MB of memory.
 MAX_MEMBER_BYTES = 32 * 2**20  # what one member may inflate to (read in chunks: a zip's sizes can lie)
@@ -44,6 +46,8 @@ ACTIVATIONS = {
 # TaskScaling as SB3 records it: at mjcyl.control.features, or where it was before (older files)
 TASK_SCALING = ("<class 'mjcyl.control.features.TaskScaling'>", "<class 'mjcyl.training.features.TaskScaling'>")
 FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
+BENCH_INPUTS = "<class 'mjcyl.control.features.BenchInputs'>"
+BENCH_SCALES = ("dt", "omega_scale", "brake_stable", "brake_upright")  # BenchInputs' numbers, each > 0
 STRUCTURE_KEYS = {"net_arch", "activation_fn", "features_extractor_class", "features_extractor_kwargs"}
 IGNORED_KEYS = {"normalize_images", "optimizer_class", "optimizer_kwargs"}  # none changes the greedy action
 # policy class (module, __init__) -> algorithm, and the plain (number or flag) policy_kwargs each takes
@@ -81,7 +85,7 @@ class PolicyFile:
 
     net_arch: tuple[int, ...] | dict
     activation: type[torch.nn.Module]
-    features: str  # "flatten" or "task_scaling"
+    features: str  # "flatten", "task_scaling" or "bench"
     features_kwargs: dict = field(default_factory=dict)
     observation_dim: int = 3
     n_actions: int = 3  # DQN: the discrete actions; continuous: the action's size
@@ -140,6 +144,8 @@ def parameter_count(spec: PolicyFile) -> int:
     features = spec.observation_dim
     if spec.features == "task_scaling":
         features = (2 if spec.features_kwargs.get("brake") is None else 4) + int(spec.features_kwargs.get("extra", 0))
+    elif spec.features == "bench":
+        features = 6 + 2 * int(spec.features_kwargs["history"])
 
     def mlp(inputs: int, widths: list[int] | tuple[int, ...], outputs: int) -> int:
         sizes = [inputs, *widths, *([outputs] if outputs else [])]
@@ -262,6 +268,17 @@ def policy_spec(data: dict) -> PolicyFile:
         extra = features_kwargs.get("extra", 0)
         if not (isinstance(extra, int) and 0 <= extra <= 1 and int(observation["_shape"][0]) == 3 + extra):
             raise UnsafePolicyError(f"TaskScaling's extra inputs {extra!r} do not fit the observation; {TRUST_HINT}")
+    elif extractor == BENCH_INPUTS:
+        features = "bench"
+        history = features_kwargs.get("history")
+        if set(features_kwargs) != {"history", *BENCH_SCALES} or not (
+            isinstance(history, int) and 2 <= history <= MAX_HISTORY
+        ):
+            raise UnsafePolicyError(f"BenchInputs' arguments {features_kwargs!r} are not its own; {TRUST_HINT}")
+        if not all(_finite(features_kwargs[k]) and features_kwargs[k] > 0 for k in BENCH_SCALES):
+            raise UnsafePolicyError(f"BenchInputs' scales {features_kwargs!r} are not all > 0; no policy")
+        if int(observation["_shape"][0]) != 1 + 2 * history:
+            raise UnsafePolicyError(f"BenchInputs' history {history} does not fit the observation; {TRUST_HINT}")
     elif extractor == FLATTEN and not features_kwargs:
         features = "flatten"
     else:
@@ -286,12 +303,14 @@ def build_q_network(spec: PolicyFile, weights: dict | None, path: Path) -> torch
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
     from stable_baselines3.dqn.policies import QNetwork
 
-    from mjcyl.control.features import TaskScaling
+    from mjcyl.control.features import BenchInputs, TaskScaling
 
     space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
     extractor: BaseFeaturesExtractor
     if spec.features == "task_scaling":
         extractor = TaskScaling(space, **spec.features_kwargs)
+    elif spec.features == "bench":
+        extractor = BenchInputs(space, **spec.features_kwargs)
     else:
         extractor = FlattenExtractor(space)
     q_net = QNetwork(
@@ -320,7 +339,7 @@ def build_policy(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
 
-    from mjcyl.control.features import TaskScaling
+    from mjcyl.control.features import BenchInputs, TaskScaling
 
     space = gym.spaces.Box(-np.inf, np.inf, (spec.observation_dim,), np.float32)
     actions = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
@@ -328,8 +347,11 @@ def build_policy(spec: PolicyFile, weights: dict | None, path: Path) -> torch.nn
     arch = spec.net_arch
     net_arch = list(arch) if isinstance(arch, tuple) else {k: list(v) for k, v in arch.items()}
     extractor = {}
-    if spec.features == "task_scaling":
-        extractor = {"features_extractor_class": TaskScaling, "features_extractor_kwargs": dict(spec.features_kwargs)}
+    if spec.features in ("task_scaling", "bench"):
+        extractor = {
+            "features_extractor_class": TaskScaling if spec.features == "task_scaling" else BenchInputs,
+            "features_extractor_kwargs": dict(spec.features_kwargs),
+        }
     policy = cls(
         space, actions, lambda _: 0.0, net_arch=net_arch, activation_fn=spec.activation, **extractor, **spec.plain
     )

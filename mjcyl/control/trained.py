@@ -38,14 +38,21 @@ class _Trained(Controller):
     """What both trained controllers share: the model and its `mjcyl` record, and the observation
     (θ, ω, θ_ref), or for a network trained with the previous action as an input (a 4-entry
     observation) (θ, ω, θ_ref, the torque of its own last action in τ_max, 0 at the start), which
-    it follows itself."""
+    it follows itself; or for a network with BenchInputs (mjcyl.control.features), the reading's
+    target, its last `history` angle readings and its own last `history` torques, which it keeps from
+    the episode's first reading (held back over the steps before it, as the vector env's sensor does)
+    and forgets at `reset()`."""
 
     def __init__(self, model, network: BaseModel, theta_ref: float, path: Path | None) -> None:
         self.model, self.theta_ref, self.path = model, float(theta_ref), path
         self.meta = getattr(model, "mjcyl", None) or {}
         inputs = network.observation_space.shape
         name = repr(str(path)) if path is not None else "the policy"
-        if inputs not in ((3,), (4,)):  # a policy of another env (CartPole's has 4 inputs and 2 actions)
+        from mjcyl.control.features import BenchInputs  # imports SB3, as the network's building did
+
+        bench = [m for m in network.modules() if isinstance(m, BenchInputs)]
+        self.history = bench[0].history if bench else 0
+        if not self.history and inputs not in ((3,), (4,)):  # another env's policy (CartPole's: 4 inputs, 2 actions)
             raise ValueError(f"{name} observes {inputs}; this env gives (θ, ω, θ_ref), and the last action with 4")
         actions = network.action_space
         if hasattr(actions, "n") and int(actions.n) != len(ACTIONS):
@@ -57,12 +64,24 @@ class _Trained(Controller):
 
     def reset(self) -> None:
         self.last = 0.0
+        self.angles: list[float] = []  # a history policy's readings, newest first
+        self.commands = [0.0] * self.history  # ... and its torques in τ_max, last first
 
     def _act(self, reading: Reading):
         """The policy's action for the reading (θ, ω), and the network's next last-action input."""
-        theta, omega = full_state(reading, "a policy")
-        row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
+        if self.history:
+            self.angles = [reading.theta, *(self.angles or [reading.theta] * self.history)][: self.history]
+            row = [reading.theta_ref, *self.angles, *self.commands]
+        else:
+            theta, omega = full_state(reading, "a policy")
+            row = [theta, omega, self.theta_ref] + ([self.last] if self.previous_action else [])
         return policy_actions(self.model, np.array([row], dtype=np.float32))[0]
+
+    def _commanded(self, torque: float) -> None:
+        """What the network is told next of the torque just asked for (in τ_max)."""
+        self.last = torque
+        if self.history:
+            self.commands = [torque, *self.commands[:-1]]
 
 
 class DQNController(_Trained):
@@ -75,7 +94,7 @@ class DQNController(_Trained):
 
     def act(self, reading: Reading) -> int:
         action = int(self._act(reading))
-        self.last = float(action - 1)
+        self._commanded(float(action - 1))
         return action
 
 
@@ -93,7 +112,7 @@ class ActorController(_Trained):
         self.tau_max = float(tau_max)
 
     def act(self, reading: Reading) -> float:
-        self.last = float(self._act(reading))
+        self._commanded(float(self._act(reading)))
         return self.last * self.tau_max
 
 

@@ -63,6 +63,10 @@ class TrainConfig:
     previous_action: bool = False  # the last action's torque (in τ_max) as a fourth input
     latency_mix: bool = False  # each training episode's lag drawn from 0…latency steps, not always latency
     eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
+    noise_mix: bool = False  # each training episode's sensor noise σ drawn from U(0, 1) x sensor_noise
+    # -- a policy for any target (issue 31) ------------------------------------------------------------
+    history: int = 0  # with inputs "bench": the policy sees the last that many angle readings and its torques
+    targets: bool = False  # each training episode's start and target drawn as mjcyl.lab.TARGETS draws them
     # -- the algorithm: "dqn" (the three actions) or "sac", "td3", "ppo" (a torque in τ_max, Box(−1, 1)) --
     algo: str = "dqn"
     hold_band: float = 0.0  # rad: > 0, the criterion also wants the evaluation's error band within this
@@ -109,6 +113,12 @@ class TrainConfig:
             )
         if self.es_directions < 0 or (self.es_directions and (self.es_generations < 1 or self.es_eval_every < 1)):
             raise ValueError("es_directions: 0 (off) or >= 1, with es_generations and es_eval_every >= 1")
+        if (self.inputs == "bench") != (self.history > 0):
+            raise ValueError('inputs "bench" and history >= 2 go together (BenchInputs reads the history)')
+        if self.targets and self.explore_fraction:
+            raise ValueError("targets draw each episode's start: set explore_fraction=0")
+        if self.es_directions and self.history:
+            raise ValueError("es_directions: ES plays the (θ, ω, θ_ref) observation, not a history")
         if self.action_penalty and self.algo == "dqn":
             raise ValueError("action_penalty is for the continuous algorithms (sac, td3, ppo)")
 

@@ -26,11 +26,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper,
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from analytic import Plant
-from mjcyl.control.features import TaskScaling, scaling_kwargs
+from mjcyl.control.features import BenchInputs, TaskScaling, bench_kwargs, scaling_kwargs
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default, write_atomic
+from mjcyl.lab import TARGETS
 from mjcyl.tasks import Task, get_task
+from mjcyl.timing import CONTROL_DT
 from mjcyl.training.callbacks import (
     Checkpoint,
     CheckpointError,
@@ -131,7 +133,7 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
         )
     else:  # one analytic env
         if sensor_kwargs(config) != sensor_kwargs(FAST):
-            raise ValueError("ranges, sensor noise, latency and the previous action train on a vector env only")
+            raise ValueError("ranges, noise, latency, previous action, history, targets: train on a vector env only")
 
         def one() -> gym.Env:
             env = EllipticCylinderEnv(
@@ -159,6 +161,9 @@ def sensor_kwargs(config: TrainConfig) -> dict:
         "latency": config.latency,
         "previous_action": config.previous_action,
         "latency_mix": config.latency_mix,
+        "noise_mix": config.noise_mix,
+        "history": config.history,
+        "targets": TARGETS if config.targets else None,
     }
 
 
@@ -172,7 +177,10 @@ def algorithm(config: TrainConfig):
 def make_model(config: TrainConfig, venv: VecEnv, task: Task, plant: Plant, seed: int, tb: Path | None):
     """The config's SB3 algorithm on `venv`, with the task's input scaling (mjcyl.control.features)."""
     policy_kwargs: dict = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU}
-    if config.inputs != "raw":
+    if config.inputs == "bench":  # scaled for the plant trained on (nominal, where ranges draw around it)
+        policy_kwargs["features_extractor_class"] = BenchInputs
+        policy_kwargs["features_extractor_kwargs"] = bench_kwargs(plant, config.history, CONTROL_DT)
+    elif config.inputs != "raw":
         policy_kwargs["features_extractor_class"] = TaskScaling
         policy_kwargs["features_extractor_kwargs"] = scaling_kwargs(
             task.theta0, task.theta_ref, plant.cylinder, plant.tau_max, config.inputs, int(config.previous_action)
@@ -321,6 +329,7 @@ def train(
                 "plant": plant,
                 "action_type": action_type,
                 **sensor_kwargs(config),
+                "targets": None,  # from the task's start, to its target, as every evaluation
             }
             callbacks["evaluation"] = SensorEvaluation(
                 eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
