@@ -1,0 +1,169 @@
+"""The bench controller's goals (issue 31), measured for any controller on the paper's four tasks and
+both backends, with the robust DQN's torque variation on the same episodes as the yardstick:
+
+    python scripts/bench_goals.py --controller td3 --policy FILE [--tasks h2v ...] [--backends analytic]
+                                  [--lab-size 100] [--targets 200] [--out bench-goals] [--workers 2]
+                                  [--write docs/bench/NAME.md]
+
+Every figure is mjcyl robustness's (mjcyl.study.robustness; cases stored in OUT/cells, so a rerun and
+other controllers reuse the oracles): per task and backend, the lab set and a fresh draw of it
+(success, ISE over each cylinder's oracle: median and p90; torque variation and std(Δτ)/τ_max with
+the lab's noise), latency 0-4 on the nominal cylinder without and with the lab's noise, and the
+nominal episode with a perfect sensor against the 21-level DP's; once per backend, the random-target
+set (success, ISE over each triple's oracle, broken contacts). `--write` puts the table in a file,
+with the command that made it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+TASKS = ("v2v", "h2v", "h2h", "v2h")
+BACKENDS = ("analytic", "mujoco")
+# issue 31's goals
+LAB_SUCCESS, LAB_MEDIAN, LAB_P90 = 0.99, 1.15, 1.5  # success share; ISE / oracle
+TARGET_SUCCESS, TARGET_MEDIAN = 0.98, 1.25
+VARIATION_SHARE, STEP_STD = 0.1, 0.05  # x the robust DQN's torque variation; std(Δτ)/τ_max
+NOMINAL_DP21 = 1.05  # x the 21-level DP's ISE, nominal cylinder and perfect sensor
+LATENCIES = {"latency": (0, 1, 2, 3, 4), "latency_noisy": (0, 1, 2, 3, 4)}
+
+
+def measure(args: argparse.Namespace) -> dict:
+    from mjcyl.evaluate import evaluate
+    from mjcyl.lab import FRESH_LAB, LAB
+    from mjcyl.study.robustness import robustness
+
+    common = {"executor": "local", "workers": args.workers, "progress": True}
+    rows: dict = {"controller": args.controller, "policy": args.policy, "tasks": {}, "targets": {}}
+    for backend in args.backends:
+        for i, task in enumerate(args.tasks):
+            lab = robustness(
+                args.controller,
+                task,
+                backend,
+                args.out,
+                policy=args.policy,
+                lab=LAB,
+                lab_size=args.lab_size,
+                sweeps=LATENCIES,
+                targets=args.targets if i == 0 else 0,  # the triples carry their own starts and targets
+                **common,
+            )
+            fresh = robustness(
+                args.controller,
+                task,
+                backend,
+                args.out,
+                policy=args.policy,
+                lab=FRESH_LAB,
+                lab_size=args.lab_size,
+                sweeps={},
+                **common,
+            )
+            dqn = robustness(
+                "dqn", task, backend, args.out, policy="robust", lab=LAB, lab_size=args.lab_size, sweeps={}, **common
+            )
+            dp21 = evaluate("dp", task=task, backend=backend, levels=21, progress=False)[0]["ise"]
+            nominal = next(r for r in lab["sweeps"] if r["axis"] == "latency" and r["value"] == 0)
+            held = {
+                axis: [r["value"] for r in lab["sweeps"] if r["axis"] == axis and not r["success"]]
+                for axis in LATENCIES
+            }
+            variation = [c["torque_variation"] for c in lab["lab_set"]["cases"]]
+            dqn_variation = [c["torque_variation"] for c in dqn["lab_set"]["cases"]]
+            rows["tasks"][f"{task} {backend}"] = {
+                "lab": _set(lab["lab_set"]),
+                "fresh": _set(fresh["lab_set"]),
+                "variation_share": float(np.median(np.array(variation) / np.array(dqn_variation))),
+                "step_std": lab["lab_set"]["torque_step_std_median"],
+                "latency_fails": held["latency"],
+                "latency_noisy_fails": held["latency_noisy"],
+                "nominal_dp21": nominal["ise"] / dp21,
+            }
+            if "targets" in lab:
+                t = lab["targets"]
+                rows["targets"][backend] = {**_set(t), "broke": t["broke"], "oracle_broke": t["oracle_broke"]}
+    return rows
+
+
+def _set(s: dict) -> dict:
+    return {
+        "n": s["n"],
+        "success": s["success_rate"],
+        "median": s["ise_ratio_median"],
+        "p90": s["ise_ratio_p90"],
+    }
+
+
+def table(rows: dict) -> str:
+    """Every goal, measured and met or not, one row per task and backend (and the targets' per backend)."""
+
+    def mark(ok: bool) -> str:
+        return "" if ok else " ✗"
+
+    def lab(s: dict) -> str:
+        ok = s["success"] >= LAB_SUCCESS and s["median"] <= LAB_MEDIAN and s["p90"] <= LAB_P90
+        return f"{s['success']:.0%} · {s['median']:.2f} · {s['p90']:.2f}{mark(ok)}"
+
+    lines = [
+        "| task, backend | lab set: success · ISE/oracle median · p90 | fresh draw | torque variation / robust "
+        "DQN's | std(Δτ)/τ_max | latency 0-4 fails (perfect · lab noise) | nominal ISE / DP-21's |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in rows["tasks"].items():
+        lat = r["latency_fails"] + r["latency_noisy_fails"]
+        fails = f"{r['latency_fails'] or '–'} · {r['latency_noisy_fails'] or '–'}".replace("[", "").replace("]", "")
+        lines.append(
+            f"| {name} | {lab(r['lab'])} | {lab(r['fresh'])} | {r['variation_share']:.2f}"
+            f"{mark(r['variation_share'] <= VARIATION_SHARE)} | {r['step_std']:.3f}{mark(r['step_std'] <= STEP_STD)} "
+            f"| {fails}{mark(not lat)} | {r['nominal_dp21']:.3f}{mark(r['nominal_dp21'] <= NOMINAL_DP21)} |"
+        )
+    for backend, t in rows["targets"].items():
+        ok = t["success"] >= TARGET_SUCCESS and t["median"] <= TARGET_MEDIAN and (backend != "mujoco" or not t["broke"])
+        lines.append(
+            f"\nRandom targets ({t['n']} triples, {backend}): success {t['success']:.0%}, ISE / oracle median "
+            f"{t['median']:.2f} (p90 {t['p90']:.2f}), contact broken in {t['broke']} (the oracles' in "
+            f"{t['oracle_broke']}){mark(ok)}"
+        )
+    goals = (
+        f"\nGoals (issue 31): lab sets success ≥ {LAB_SUCCESS:.0%}, ISE / oracle median ≤ {LAB_MEDIAN}, p90 ≤ "
+        f"{LAB_P90}; random targets ≥ {TARGET_SUCCESS:.0%}, median ≤ {TARGET_MEDIAN}, no broken contact on MuJoCo; "
+        f"torque variation ≤ {VARIATION_SHARE} × the robust DQN's (median over the lab set's episodes), "
+        f"std(Δτ)/τ_max ≤ {STEP_STD}; every latency holds; nominal ISE ≤ {NOMINAL_DP21} × the 21-level DP's. "
+        "✗: missed."
+    )
+    return "\n".join(lines) + "\n" + goals
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--controller", required=True)
+    parser.add_argument("--policy")
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    parser.add_argument("--backends", nargs="+", default=list(BACKENDS), choices=BACKENDS)
+    parser.add_argument("--lab-size", type=int, default=100)
+    parser.add_argument("--targets", type=int, default=200)
+    parser.add_argument("--out", type=Path, default=Path("bench-goals"))
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--write", type=Path, help="also write the table (and the command that made it) here")
+    args = parser.parse_args()
+    rows = measure(args)
+    text = table(rows)
+    print(text)
+    if args.write:
+        from mjcyl.files import write_atomic
+
+        command = "python scripts/bench_goals.py " + " ".join(sys.argv[1:])
+        body = f"<!-- generated by: {command} -->\n\n{text}\n"
+        write_atomic(args.write, lambda f: f.write(body.encode()))
+        write_atomic(args.write.with_suffix(".json"), lambda f: f.write(json.dumps(rows, indent=1).encode()))
+        print("wrote", args.write)
+
+
+if __name__ == "__main__":
+    main()
