@@ -120,10 +120,10 @@ def designed(
     env = EllipticCylinderEnv(action_type=action_type or native, **env_kwargs)
     policy_controller = build(factory, Design.of(env))
     estimator = None
-    if angle_only:
+    if angle_only and policy_controller.reads_rate:
         sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
         estimator = KalmanEstimator(env.plant, sigma)
-    if angle_only or predict:
+    if estimator is not None or predict:
         policy_controller = Estimated(
             policy_controller, torque_of(env.plant, env.action_type), env.plant, estimator, latency if predict else 0
         )

@@ -8,7 +8,8 @@ both backends, with the robust DQN's torque variation on the same episodes as th
 Every figure is mjcyl robustness's (mjcyl.study.robustness; cases stored in OUT/cells, so a rerun and
 other controllers reuse the oracles): per task and backend, the lab set and a fresh draw of it
 (success, ISE over each cylinder's oracle: median and p90; torque variation and std(Δτ)/τ_max with
-the lab's noise), latency 0-4 on the nominal cylinder without and with the lab's noise, and the
+the lab's noise), latency 0-4 on the nominal cylinder without and with the lab's noise (and then on
+the angle alone), and the
 nominal episode with a perfect sensor against the 21-level DP's; once per backend, the random-target
 set (success, ISE over each triple's oracle, broken contacts). `--write` puts the table in a file,
 with the command that made it.
@@ -30,7 +31,7 @@ LAB_SUCCESS, LAB_MEDIAN, LAB_P90 = 0.99, 1.15, 1.5  # success share; ISE / oracl
 TARGET_SUCCESS, TARGET_MEDIAN = 0.98, 1.25
 VARIATION_SHARE, STEP_STD = 0.1, 0.05  # x the robust DQN's torque variation; std(Δτ)/τ_max
 NOMINAL_DP21 = 1.05  # x the 21-level DP's ISE, nominal cylinder and perfect sensor
-LATENCIES = {"latency": (0, 1, 2, 3, 4), "latency_noisy": (0, 1, 2, 3, 4)}
+LATENCIES = {axis: (0, 1, 2, 3, 4) for axis in ("latency", "latency_noisy", "latency_angle")}
 
 
 def measure(args: argparse.Namespace) -> dict:
@@ -81,8 +82,7 @@ def measure(args: argparse.Namespace) -> dict:
                 "fresh": _set(fresh["lab_set"]),
                 "variation_share": float(np.median(np.array(variation) / np.array(dqn_variation))),
                 "step_std": lab["lab_set"]["torque_step_std_median"],
-                "latency_fails": held["latency"],
-                "latency_noisy_fails": held["latency_noisy"],
+                "latency_fails": held,
                 "nominal_dp21": nominal["ise"] / dp21,
             }
             if "targets" in lab:
@@ -112,12 +112,12 @@ def table(rows: dict) -> str:
 
     lines = [
         "| task, backend | lab set: success · ISE/oracle median · p90 | fresh draw | torque variation / robust "
-        "DQN's | std(Δτ)/τ_max | latency 0-4 fails (perfect · lab noise) | nominal ISE / DP-21's |",
+        "DQN's | std(Δτ)/τ_max | latency 0-4 fails (perfect · lab noise · angle only) | nominal ISE / DP-21's |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, r in rows["tasks"].items():
-        lat = r["latency_fails"] + r["latency_noisy_fails"]
-        fails = f"{r['latency_fails'] or '–'} · {r['latency_noisy_fails'] or '–'}".replace("[", "").replace("]", "")
+        lat = any(r["latency_fails"].values())
+        fails = " · ".join(", ".join(map(str, v)) or "–" for v in r["latency_fails"].values())
         lines.append(
             f"| {name} | {lab(r['lab'])} | {lab(r['fresh'])} | {r['variation_share']:.2f}"
             f"{mark(r['variation_share'] <= VARIATION_SHARE)} | {r['step_std']:.3f}{mark(r['step_std'] <= STEP_STD)} "

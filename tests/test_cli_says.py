@@ -82,8 +82,8 @@ def test_a_bare_robustness_says_its_cost_and_what_each_case_is(tmp_path, monkeyp
     seen = _stop_at(monkeypatch, capsys, mjcyl.study.executors, "run_cells")
     assert main(["robustness", "--controller", "su", "--out", str(tmp_path), "--workers", "2"]) == 130
     (line,) = [line for line in seen["err"].splitlines() if "cases to run" in line]
-    # 38 sweep episodes (the axes' nominal points are one, latency 0 with the lab's noise is sigma_theta's 2 mrad)
-    assert line.startswith("robustness: 259 cases to run (138 episodes, 121 oracles)")
+    # 43 sweep episodes (the axes' nominal points are one, latency 0 with the lab's noise is sigma_theta's 2 mrad)
+    assert line.startswith("robustness: 264 cases to run (143 episodes, 121 oracles)")
     assert re.search(r"about \d+ min on 2 worker", line) and "for a smaller run: --lab-size" in line, line
     cases = seen["args"][0]
     assert seen["kwargs"]["desc"] == "robustness su h2v analytic"

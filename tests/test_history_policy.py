@@ -2,13 +2,13 @@
 the sensor's late readings and the torques asked for, the controller builds the same one from what it
 is told and forgets it at reset(), and the file is read without unpickling, refusing what is not its own."""
 
-import json
 import math
-import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from test_hostile_policies import with_data
 
 from mjcyl.control.features import BenchInputs, bench_kwargs
 from mjcyl.control.policy_file import UnsafePolicyError, read_policy
@@ -83,16 +83,7 @@ def test_a_history_policy_plays_in_the_loop_as_on_the_vector_env_and_forgets_at_
 
 def test_a_history_policy_file_that_is_not_its_own_is_refused(policy_file, tmp_path):
     def edited(name: str, edit) -> str:
-        target = tmp_path / name
-        with zipfile.ZipFile(policy_file) as old, zipfile.ZipFile(target, "w") as new:
-            for member in old.namelist():
-                content = old.read(member)
-                if member == "data":
-                    data = json.loads(content)
-                    edit(data)
-                    content = json.dumps(data).encode()
-                new.writestr(member, content)
-        return str(target)
+        return str(with_data(tmp_path / name, edit, Path(policy_file)))
 
     def kwargs(data: dict) -> dict:
         return data["policy_kwargs"]["features_extractor_kwargs"]
@@ -110,3 +101,17 @@ def test_a_history_policy_file_that_is_not_its_own_is_refused(policy_file, tmp_p
         with pytest.raises(UnsafePolicyError, match=says):
             read_policy(path)
     assert math.isfinite(read_policy(policy_file).spec.features_kwargs["dt"])
+
+
+def test_a_history_policy_takes_an_angle_only_sensor_as_it_is(policy_file):
+    """It reads no rate: with the angle alone it plays as with both (no Kalman filter put before it),
+    where a controller that reads the rate is handed the filter's estimate."""
+    from mjcyl.evaluate import designed, evaluate
+
+    kwargs = {"task": "v2h", "backend": "analytic", "episode_steps": 80, "sensor_noise": (2e-3, 0.05)}
+    both = evaluate("td3", policy=policy_file, progress=False, **kwargs)[1]
+    angle = evaluate("td3", policy=policy_file, progress=False, angle_only=True, **kwargs)[1]
+    np.testing.assert_array_equal(both.tau, angle.tau)
+    _, su = designed("su", task="v2h", backend="analytic", angle_only=True, sensor_noise=(2e-3, 0.05))
+    _, bench = designed("td3", policy=policy_file, task="v2h", backend="analytic", angle_only=True)
+    assert type(su).__name__ == "Estimated" and su.estimator is not None and not bench.reads_rate

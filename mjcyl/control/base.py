@@ -65,6 +65,9 @@ class Controller(abc.ABC):
     [N m] (a field's angle with a field actuator), "discrete" → 0/1/2 (−τ_max, 0, +τ_max)."""
 
     action_type: str = "continuous"
+    # act() reads Reading.omega: with an angle-only sensor such a controller is handed a Kalman filter's
+    # estimate (mjcyl.evaluate, mjcyl robustness); False: it takes the angle as the sensor gives it
+    reads_rate: bool = True
 
     def reset(self) -> None:  # noqa: B027 (not abstract: a controller without state need not write it)
         """At the start of each episode (the default keeps no state)."""

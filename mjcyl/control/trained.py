@@ -52,6 +52,7 @@ class _Trained(Controller):
 
         bench = [m for m in network.modules() if isinstance(m, BenchInputs)]
         self.history = bench[0].history if bench else 0
+        self.reads_rate = not self.history  # a history policy differences its readings instead
         if not self.history and inputs not in ((3,), (4,)):  # another env's policy (CartPole's: 4 inputs, 2 actions)
             raise ValueError(f"{name} observes {inputs}; this env gives (θ, ω, θ_ref), and the last action with 4")
         actions = network.action_space

@@ -26,6 +26,7 @@ LATER = {
     "pulses": 0,
     "theta_ref": None,
     "omega0": 0.0,
+    "angle_only": False,
 }
 ORACLE_GRID = (401, 201)  # (θ, ω) nodes of the oracles' DP tables: mjcyl.study.robustness says what it costs
 ORACLE_SPAN = 1.5 * math.pi + 0.6  # rad: the θ span of h2v's oracle grid (mjcyl.control.dp.default_grid)
@@ -40,7 +41,8 @@ class Case:
     to now through the nominal model (a Smith predictor). The scorecard's cases add the episode's
     `steps`, a start `theta0` other than the task's (None: the task's), and the actuator's
     disturbance (mjcyl.disturbance: `torque_response`, `torque_noise` [N m], `pulses`). The random-target
-    set's (mjcyl.lab.TARGETS) add a target `theta_ref` other than the task's and a moving start `omega0`."""
+    set's (mjcyl.lab.TARGETS) add a target `theta_ref` other than the task's and a moving start `omega0`;
+    with `angle_only` the sensor gives the angle alone."""
 
     controller: str
     task: str
@@ -61,6 +63,7 @@ class Case:
     pulses: int = 0
     theta_ref: float | None = None
     omega0: float = 0.0
+    angle_only: bool = False
 
     @property
     def key(self) -> str:

@@ -41,7 +41,8 @@ SIGMA_OMEGA_PER_THETA = 25.0  # (rad/s)/rad: the sensor-noise sweep keeps the la
 
 # One axis at a time, the others nominal, perfect sensing but on the sensor axes. The docs' study
 # (scripts/robustness_study.py, docs/robustness.md) plays STUDY_SWEEPS; `mjcyl robustness` plays SWEEPS, those
-# with the bench's wider sensor axes (issue 31): latency to 4 steps, and every latency with the lab's noise too.
+# with the bench's wider sensor axes (issue 31): latency to 4 steps, and every latency with the lab's noise, and
+# with the lab's noise on the angle alone (θ̇ from the nominal model's Kalman filter for a controller that reads it).
 STUDY_SWEEPS: dict[str, tuple[float, ...]] = {
     "mass": (0.015, 0.0175, 0.020, 0.0225, 0.025),  # kg: ±25 %
     "a": (0.028, 0.030, 0.032, 0.034, 0.036),  # m
@@ -56,6 +57,7 @@ SWEEPS: dict[str, tuple[float, ...]] = {
     **STUDY_SWEEPS,
     "latency": (0, 1, 2, 3, 4),  # control steps: 0-40 ms, RealAIGym's delay range
     "latency_noisy": (0, 1, 2, 3, 4),  # the same with the lab's sensor noise (mjcyl.lab.LAB)
+    "latency_angle": (0, 1, 2, 3, 4),  # ... and the angle alone
 }
 UNITS = {
     "mass": "kg",
@@ -66,6 +68,7 @@ UNITS = {
     "sigma_theta": "rad",
     "latency": "steps",
     "latency_noisy": "steps",
+    "latency_angle": "steps",
     "actuator_lag": "s",
     "torque_response": "",
     "torque_noise": "N m",
@@ -76,12 +79,12 @@ def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
     from mjcyl.control import Controller, DPController
     from mjcyl.control.dp import cached_solve
-    from mjcyl.control.estimator import Estimated, torque_of
+    from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
     from mjcyl.control.factory import native_action_type
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
     from mjcyl.trajectory import Trajectory
-    from mjcyl.wrappers import sensed
+    from mjcyl.wrappers import AngleOnly, sensed
 
     controller: Controller
     if case.controller == "oracle":
@@ -128,9 +131,15 @@ def run_case(case: Case) -> dict:
                 failed=f"at its design: {error}",
             )  # charged as standing at the start throughout (mjcyl.metrics)
         else:
-            if case.predict and case.latency:
-                controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, None, case.latency)
+            estimator = None
+            if case.angle_only and controller.reads_rate:  # the nominal model's filter gives it θ̇
+                estimator = KalmanEstimator(NOMINAL, case.sigma_theta or 1e-4)
+            if estimator is not None or (case.predict and case.latency):
+                latency = case.latency if case.predict else 0
+                controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, estimator, latency)
             sensor = sensed(env, (case.sigma_theta, case.sigma_omega), case.latency)
+            if case.angle_only:
+                sensor = AngleOnly(sensor)
             traj = rollout(sensor, controller, seed=case.seed, tau_limit=NOMINAL.tau_max)  # what it was designed for
     metrics = traj.metrics()
     whole = len(traj.theta) == env.episode_steps + 1 and not traj.diverged and traj.broke is None
@@ -225,10 +234,18 @@ def sweep_case(controller: str, task: str, backend: str, axis: str, value: float
         return Case(controller, task, backend, sigma_theta=value, sigma_omega=SIGMA_OMEGA_PER_THETA * value, **common)
     if axis == "latency":
         return Case(controller, task, backend, latency=int(value), **common)
-    if axis == "latency_noisy":
+    if axis in ("latency_noisy", "latency_angle"):
         sigma_theta, sigma_omega = LAB.sensor_noise
+        angle_only = axis == "latency_angle"
         return Case(
-            controller, task, backend, latency=int(value), sigma_theta=sigma_theta, sigma_omega=sigma_omega, **common
+            controller,
+            task,
+            backend,
+            latency=int(value),
+            sigma_theta=sigma_theta,
+            sigma_omega=sigma_omega,
+            angle_only=angle_only,
+            **common,
         )
     if axis == "torque_response":
         return Case(controller, task, backend, torque_response=float(value), **common)
