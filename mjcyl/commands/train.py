@@ -19,6 +19,7 @@ CONFIG_BUDGETS = {
     "td3-latency": 1_000_000,
     "td3-swing": 1_000_000,
     "td3-es": 1_000_000,
+    "bench": 5_000_000,
     "ppo": 1_000_000,
 }
 
@@ -79,9 +80,11 @@ def add(sub: argparse._SubParsersAction) -> None:
         "graded reward, an action penalty and episodes 0 or 1 step late (v2v's unstable hold, one step late); "
         "td3-swing: td3-latency whose actor is kept out of tanh's saturation and pulled to the critic's best of "
         "five torques (out of h2v's and h2h's push-and-rock optimum); td3-es: td3-swing, then evolution "
-        "strategies on its actor once it swings up (h2v's and h2h's smooth policies). Budgets (default --timesteps), "
+        "strategies on its actor once it swings up (h2v's and h2h's smooth policies); bench (experimental): "
+        "td3-swing on a history of angle readings and torques, each episode a random cylinder of the bench's ranges, "
+        "sensor (0-2 x the lab's noise, 0-4 steps late), start and target (issue 31). Budgets (default --timesteps), "
         f"in env steps: {budgets}; a ceiling, not a length: every config but paper stops once it has beaten the "
-        "paper's DQN and its ISE stops improving (td3-es's ES phase: at most 300 generations after it)",
+        "paper's DQN and its ISE stops improving (td3-es's ES phase: at most 450 generations after it)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument(

@@ -1,6 +1,7 @@
 """Training configurations as data: the paper's DQN exactly, `fast` (our default DQN), `robust`,
-a `fast` config per continuous-action algorithm (`sac`, `td3`, `ppo`), and TD3's for the tasks they
-did not solve (`td3-latency`, `td3-swing`, `td3-es`).
+a `fast` config per continuous-action algorithm (`sac`, `td3`, `ppo`), TD3's for the tasks they
+did not solve (`td3-latency`, `td3-swing`, `td3-es`), and `bench`, one policy for any cylinder,
+sensor and target (experimental).
 
 Each value says where it came from: "paper" (Section 4-5 of Marczewski et al.), "chosen" (the paper
 is silent; our pick, with why), or "measured" (docs/training.md has the study behind it).
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 
 from mjcyl.control.features import INPUTS
 from mjcyl.control.shipped import ALGORITHMS
-from mjcyl.lab import LAB
+from mjcyl.lab import BENCH_RANGES, LAB
 
 
 @dataclass(frozen=True)
@@ -290,6 +291,25 @@ TD3_ES = TD3_SWING.replace(
     es_eval_every=5,  # chosen: an evaluation (0.3 s with the one a step late) every ~8 s of ES
 )
 
+BENCH = TD3_SWING.replace(
+    name="bench",
+    # issue 31: one policy for any cylinder, sensor, start and target, from td3-swing (the graded reward, the
+    # action penalty, the actor kept out of saturation and pulled to the critic's best torque). Experimental:
+    # what each value buys is being measured (docs/bench-controller.md)
+    inputs="bench",  # issue 31: a history of readings and actions (History-SAC's answer to latency)
+    history=8,  # chosen: 80 ms, the 40 ms of the latest reading and as much again to difference over
+    targets=True,  # issue 31: each episode's start and target drawn as mjcyl.lab.TARGETS draws them
+    explore_fraction=0.0,  # the targets' draw is the exploring start
+    ranges=BENCH_RANGES,  # issue 31: the lab's ranges, b, friction 0.5-1, actuator lag 0-10 ms
+    sensor_noise=(2 * LAB.sensor_noise[0], 2 * LAB.sensor_noise[1]),  # issue 31: from perfect ...
+    noise_mix=True,  # ... to twice the lab's, drawn per episode
+    latency=4,  # issue 31: 0-4 steps late,
+    latency_mix=True,  # drawn per episode
+    episode_steps=512,  # chosen: a target a revolution away takes the oracle 1.4 s (nominal, 0 to 2π), then the hold
+    eval_cylinders=16,  # as robust's: best.zip on 16 held-out cylinders with the sensor, from the task's start
+    timesteps=5_000_000,  # chosen: the issue's 2 h on 2 cores at TD3's ~700 env steps/s
+)
+
 PPO = FAST.replace(
     name="ppo",
     algo="ppo",
@@ -304,7 +324,7 @@ PPO = FAST.replace(
 )
 
 CONFIGS: dict[str, TrainConfig] = {
-    c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, TD3_SWING, TD3_ES, PPO)
+    c.name: c for c in (FAST, PAPER, ROBUST, SAC, TD3, TD3_LATENCY, TD3_SWING, TD3_ES, BENCH, PPO)
 }
 
 
