@@ -6,7 +6,8 @@ keeps what the greedy action needs: the input features (the observation itself, 
 task-relative error and speed and, with its brake, the switching function), the MLP's layers
 (weights, biases, activation) and the output (a DQN's argmax, TD3's and SAC's tanh, PPO's clip).
 Every form computes exactly that in float32, from the reading (θ [rad], ω [rad/s], θ_ref [rad],
-and the last action in τ_max for a network that takes it) to the torque [N m]:
+and the last action in τ_max for a network that takes it; a history policy's: θ_ref, its last angle
+readings and its torques, mjcyl.control.features.BenchInputs) to the torque [N m]:
 
 - ONNX (`to_onnx`): a graph of standard operators (opset 17), checked by onnx.checker, run by
   onnxruntime; outputs `action` (the DQN's index, or the torque in τ_max) and `torque` [N m];
@@ -49,7 +50,9 @@ class Network:
     """A policy as plain float32 arrays: `inputs` observation entries (θ, ω, θ_ref[, last action]),
     the features (`features` "raw": the observation as it is; "scaled": ((θ − center₀) / scale₀,
     ω / scale₁), with `brake` the switching function's two more, then the `extra` entries after
-    θ_ref), the layers (W (out, in), b, the activation after it) and the output."""
+    θ_ref; "bench": mjcyl.control.features.BenchInputs' of the observation [θ_ref, `history` angle
+    readings newest first, as many torques last first]), the layers (W (out, in), b, the activation
+    after it) and the output."""
 
     algo: str
     inputs: int
@@ -61,6 +64,8 @@ class Network:
     layers: tuple[tuple[np.ndarray, np.ndarray, str], ...]
     output: str
     tau_max: float  # N m: what an action of 1 (or the DQN's +τ_max) is
+    history: int = 0  # features "bench": BenchInputs' readings, and its numbers:
+    bench: tuple[float, ...] = ()  # (dt [s], omega_scale [rad/s], brake_stable, brake_upright [rad/s²])
 
     @property
     def macs(self) -> int:
@@ -77,7 +82,7 @@ def network(model, tau_max: float) -> Network:
     import torch
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
-    from mjcyl.control.features import TaskScaling
+    from mjcyl.control.features import BenchInputs, TaskScaling
 
     if hasattr(model, "q_net"):
         algo, extractor = "dqn", model.q_net.features_extractor
@@ -109,6 +114,12 @@ def network(model, tau_max: float) -> Network:
         brake, extra = float(extractor.brake or 0.0), extractor.extra
     elif isinstance(extractor, FlattenExtractor):
         features, center, scale, brake, extra = "raw", np.zeros(2, np.float32), np.ones(2, np.float32), 0.0, 0
+    elif isinstance(extractor, BenchInputs):
+        numbers = (extractor.dt, extractor.omega_scale, extractor.brake_stable, extractor.brake_upright)
+        return Network(
+            algo, inputs, "bench", np.zeros(2, np.float32), np.ones(2, np.float32), 0.0, 0, tuple(layers), output,
+            float(tau_max), extractor.history, tuple(float(v) for v in numbers),
+        )  # fmt: skip
     else:
         raise ValueError(f"no export for the features {type(extractor).__name__}")
     return Network(algo, inputs, features, center, scale, brake, extra, tuple(layers), output, float(tau_max))
@@ -137,6 +148,8 @@ def features(net: Network, obs: np.ndarray) -> np.ndarray:
     obs = np.asarray(obs, dtype=np.float32).reshape(-1, net.inputs)
     if net.features == "raw":
         return obs
+    if net.features == "bench":
+        return bench_features(obs, net.history, *net.bench)
     x = obs[:, :2] - net.center
     parts = [x / net.scale]
     if net.brake:
@@ -146,6 +159,33 @@ def features(net: Network, obs: np.ndarray) -> np.ndarray:
     if net.extra:
         parts.append(obs[:, 3 : 3 + net.extra])
     return np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
+
+
+def bench_features(
+    obs: np.ndarray, history: int, dt: float, omega_scale: float, brake_stable: float, brake_upright: float
+) -> np.ndarray:
+    """BenchInputs' features in float32, operation for operation as torch computes them."""
+    f = np.float32
+    h = history
+    theta_ref, theta, commands = obs[:, :1], obs[:, 1 : 1 + h], obs[:, 1 + h :]
+    e = theta[:, :1] - theta_ref
+    speeds = (theta[:, :-1] - theta[:, 1:]) / f(dt * omega_scale)
+    kind = np.cos(f(2.0) * theta_ref)
+    brake = np.where(kind > 0, f(brake_stable), f(brake_upright))
+    omega = speeds[:, :1] * f(omega_scale)
+    sigma = e + omega * np.abs(omega) / (f(2.0) * brake)
+    parts = [
+        e / f(np.pi),
+        np.tanh(e / f(SIGMA_FINE)),
+        np.sin(f(2.0) * theta[:, :1]),
+        np.cos(f(2.0) * theta[:, :1]),
+        kind,
+        speeds,
+        sigma / f(np.pi),
+        np.tanh(sigma / f(SIGMA_FINE)),
+        commands,
+    ]
+    return np.concatenate(parts, axis=1).astype(np.float32)
 
 
 def activation(name: str, x: np.ndarray) -> np.ndarray:
@@ -225,6 +265,8 @@ def to_onnx(net: Network, path: Path) -> Path:
                 node("Slice", ["obs", int64("x3", [3]), int64("x4", [3 + net.extra]), int64("ax1d", [1])], "extra")
             )
         x = node("Concat", parts, "features", axis=1) if len(parts) > 1 else parts[0]
+    elif net.features == "bench":
+        x = _onnx_bench(node, const, int64, net)
     for i, (w, b, act) in enumerate(net.layers):
         x = node("Gemm", [x, const(f"W{i}", w), const(f"b{i}", b)], f"linear{i}", transB=1)
         x = _onnx_activation(node, const, act, x, f"act{i}")
@@ -261,6 +303,41 @@ def to_onnx(net: Network, path: Path) -> Path:
     return write_atomic(Path(path), lambda f: f.write(model.SerializeToString()))
 
 
+def _onnx_bench(node, const, int64, net: Network) -> str:
+    """BenchInputs' features as ONNX nodes on "obs" (the numpy reference's operations, in order)."""
+    h = net.history
+    dt, omega_scale, brake_stable, brake_upright = net.bench
+
+    def columns(lo: int, hi: int, name: str, source: str = "obs") -> str:
+        bounds = [int64(f"{name}_lo", [lo]), int64(f"{name}_hi", [hi]), int64(f"{name}_ax", [1])]
+        return node("Slice", [source, *bounds], name)
+
+    theta_ref, newest, commands = columns(0, 1, "theta_ref"), columns(1, 2, "newest"), columns(1 + h, 1 + 2 * h, "cmd")
+    steps = node("Sub", [columns(1, h, "recent"), columns(2, 1 + h, "older")], "steps")
+    e = node("Sub", [newest, theta_ref], "e")
+    speeds = node("Div", [steps, const("dt_scale", dt * omega_scale)], "speeds")
+    kind = node("Cos", [node("Mul", [const("two", 2.0), theta_ref], "two_ref")], "kind")
+    stable = node("Greater", [kind, const("zero", 0.0)], "stable")
+    brake = node("Where", [stable, const("brake_stable", brake_stable), const("brake_up", brake_upright)], "brake")
+    omega = node("Mul", [columns(0, 1, "first_speed", speeds), const("omega_scale", omega_scale)], "omega_hat")
+    swing = node("Mul", [omega, node("Abs", [omega], "abs_omega")], "omega_abs")
+    braking = node("Div", [swing, node("Mul", [const("two_b", 2.0), brake], "two_brake")], "braking")
+    sigma = node("Add", [e, braking], "sigma")
+    double = node("Mul", [const("two_t", 2.0), newest], "two_theta")
+    parts = [
+        node("Div", [e, const("pi", np.pi)], "e_pi"),
+        node("Tanh", [node("Div", [e, const("fine", SIGMA_FINE)], "e_fine")], "e_tanh"),
+        node("Sin", [double], "sin2"),
+        node("Cos", [double], "cos2"),
+        kind,
+        speeds,
+        node("Div", [sigma, const("pi_s", np.pi)], "sigma_pi"),
+        node("Tanh", [node("Div", [sigma, const("fine_s", SIGMA_FINE)], "sigma_fine")], "switch"),
+        commands,
+    ]
+    return node("Concat", parts, "features", axis=1)
+
+
 def _onnx_activation(node, const, act: str, x: str, name: str) -> str:
     if act == "none":
         return x
@@ -294,7 +371,10 @@ def to_numpy(net: Network, folder: Path, stem: str) -> tuple[Path, Path]:
     arrays: dict[str, np.ndarray] = {
         "meta": np.array(
             json.dumps(
-                {k: getattr(net, k) for k in ("algo", "inputs", "features", "brake", "extra", "output", "tau_max")}
+                {
+                    k: getattr(net, k)
+                    for k in ("algo", "inputs", "features", "brake", "extra", "output", "tau_max", "history", "bench")
+                }
             )
         ),
         "center": net.center,
@@ -316,7 +396,10 @@ NUMPY_MODULE = '''"""A policy exported by `mjcyl export --format numpy`: numpy a
     policy = Policy("h2v-td3.npz")
     torque = policy(theta, omega, theta_ref)  # N m (a DQN's: -tau_max, 0 or +tau_max)
 
-A network that takes its last action as an input (4 inputs) takes it as `last` (in tau_max).
+A network that takes its last action as an input (4 inputs) takes it as `last` (in tau_max). A
+history policy (features "bench") is given its whole observation, which its caller keeps:
+policy.actions([[theta_ref, theta_0, ..., theta_(H-1), a_1, ..., a_H]]), the angle readings newest
+first and its torques (in tau_max) last first.
 """
 
 import json
@@ -337,6 +420,8 @@ class Policy:
         """Actions for a batch (n, inputs) of float32 observations: indices, or the torque in tau_max."""
         m = self.meta
         x = np.asarray(obs, dtype=np.float32).reshape(-1, m["inputs"])
+        if m["features"] == "bench":
+            x = _bench(x, self.fine, m["history"], *m["bench"])
         if m["features"] == "scaled":
             obs, d = x, x[:, :2] - self.center
             parts = [d / self.scale]
@@ -358,6 +443,22 @@ class Policy:
         action = self.actions(np.array([row], dtype=np.float32))[0]
         level = action - 1.0 if self.meta["output"] == "argmax" else float(action)
         return level * self.meta["tau_max"]
+
+
+def _bench(obs, fine, h, dt, omega_scale, brake_stable, brake_upright):
+    """mjcyl.control.features.BenchInputs' features, in float32 as torch computes them."""
+    f = np.float32
+    theta_ref, theta, commands = obs[:, :1], obs[:, 1 : 1 + h], obs[:, 1 + h :]
+    e = theta[:, :1] - theta_ref
+    speeds = (theta[:, :-1] - theta[:, 1:]) / f(dt * omega_scale)
+    kind = np.cos(f(2.0) * theta_ref)
+    brake = np.where(kind > 0, f(brake_stable), f(brake_upright))
+    omega = speeds[:, :1] * f(omega_scale)
+    sigma = e + omega * np.abs(omega) / (f(2.0) * brake)
+    double = f(2.0) * theta[:, :1]
+    parts = [e / f(math.pi), np.tanh(e / fine), np.sin(double), np.cos(double), kind, speeds,
+             sigma / f(math.pi), np.tanh(sigma / fine), commands]
+    return np.concatenate(parts, axis=1).astype(np.float32)
 
 
 def _activation(name, x):
@@ -385,13 +486,16 @@ def to_c(net: Network, path: Path) -> Path:
     """A C header at `path`: the weights as static const float arrays and mjcyl_policy()."""
     from mjcyl.files import write_atomic
 
-    width = max(w.shape[0] for w, _, _ in net.layers)
     n_features = net.layers[0][0].shape[1]
+    width = max(n_features, *(w.shape[0] for w, _, _ in net.layers))
+    if net.features == "bench":
+        h = net.history
+        reading = f"theta_ref [rad], the last {h} angle readings [rad] newest first, the last {h} torques [tau_max]"
+    else:
+        reading = "theta [rad], omega [rad/s], theta_ref [rad]" + (", last action [tau_max]" if net.inputs == 4 else "")
     lines = [
         f"/* mjcyl policy ({net.algo}), exported by mjcyl export --format c: {net.macs} multiply-accumulates,",
-        f"   {net.parameter_bytes} bytes of weights. obs = {{theta [rad], omega [rad/s], theta_ref [rad]"
-        + (", last action [tau_max]" if net.inputs == 4 else "")
-        + "}. */",
+        f"   {net.parameter_bytes} bytes of weights. obs = {{{reading}}}. */",
         "#ifndef MJCYL_POLICY_H",
         "#define MJCYL_POLICY_H",
         "#include <math.h>",
@@ -441,6 +545,8 @@ def to_c(net: Network, path: Path) -> Path:
             k = 4
         for j in range(net.extra):
             lines.append(f"  a[{k + j}] = obs[{3 + j}];")
+    elif net.features == "bench":
+        lines += _c_bench(net)
     else:
         lines.append(f"  for (i = 0; i < {n_features}; i++) a[i] = obs[i];")
     kinds = {name: i for i, name in enumerate(("none", "relu", "tanh", "elu", "leaky_relu", "silu", "gelu", "sigmoid"))}
@@ -469,6 +575,29 @@ def to_c(net: Network, path: Path) -> Path:
     return write_atomic(Path(path), lambda f: f.write("\n".join(lines).encode()))
 
 
+def _c_bench(net: Network) -> list[str]:
+    """BenchInputs' features into a[], in the numpy reference's float32 operations."""
+    h = net.history
+    dt, omega_scale, brake_stable, brake_upright = net.bench
+    per_step, pi, fine = _float(dt * omega_scale), _float(np.pi), _float(SIGMA_FINE)
+    return [
+        "  float e = obs[1] - obs[0];",
+        "  float kind = cosf(2.0f * obs[0]);",
+        f"  float brake = kind > 0.0f ? {_float(brake_stable)} : {_float(brake_upright)};",
+        f"  float w = ((obs[1] - obs[2]) / {per_step}) * {_float(omega_scale)};",
+        "  float sigma = e + w * fabsf(w) / (2.0f * brake);",
+        f"  a[0] = e / {pi};",
+        f"  a[1] = tanhf(e / {fine});",
+        "  a[2] = sinf(2.0f * obs[1]);",
+        "  a[3] = cosf(2.0f * obs[1]);",
+        "  a[4] = kind;",
+        f"  for (i = 0; i < {h - 1}; i++) a[5 + i] = (obs[1 + i] - obs[2 + i]) / {per_step};",
+        f"  a[{4 + h}] = sigma / {pi};",
+        f"  a[{5 + h}] = tanhf(sigma / {fine});",
+        f"  for (i = 0; i < {h}; i++) a[{6 + h} + i] = obs[{1 + h} + i];",
+    ]
+
+
 def _float(value: float) -> str:
     """A float32 as a C literal that reads back to the same float."""
     text = f"{float(np.float32(value)):.9g}"
@@ -481,9 +610,16 @@ STATES = 10_000  # states each form is checked on
 
 def check_states(net: Network, theta0: float, theta_ref: float, speed: float, n: int = STATES, seed: int = 0):
     """n observations a policy meets on its task: θ over the span and a quarter turn either side, ω
-    within ±speed [rad/s], θ_ref the task's, and a last action of −1, 0 or +1 where it takes one."""
+    within ±speed [rad/s], θ_ref the task's, and a last action of −1, 0 or +1 where it takes one; a
+    history policy's readings are those of that θ and ω over its history (with the lab's 2 mrad of
+    noise each), its torques anywhere in [−1, 1]."""
     rng = np.random.default_rng(seed)
     low, high = min(theta0, theta_ref) - np.pi / 2, max(theta0, theta_ref) + np.pi / 2
+    if net.features == "bench":
+        h, dt = net.history, net.bench[0]
+        theta, omega = rng.uniform(low, high, (n, 1)), rng.uniform(-speed, speed, (n, 1))
+        readings = theta - omega * dt * np.arange(h) + rng.normal(0.0, 2e-3, (n, h))
+        return np.hstack([np.full((n, 1), theta_ref), readings, rng.uniform(-1, 1, (n, h))]).astype(np.float32)
     columns = [rng.uniform(low, high, n), rng.uniform(-speed, speed, n), np.full(n, theta_ref)]
     if net.inputs == 4:
         columns.append(rng.choice([-1.0, 0.0, 1.0], n))

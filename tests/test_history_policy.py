@@ -115,3 +115,18 @@ def test_a_history_policy_takes_an_angle_only_sensor_as_it_is(policy_file):
     _, su = designed("su", task="v2h", backend="analytic", angle_only=True, sensor_noise=(2e-3, 0.05))
     _, bench = designed("td3", policy=policy_file, task="v2h", backend="analytic", angle_only=True)
     assert type(su).__name__ == "Estimated" and su.estimator is not None and not bench.reads_rate
+
+
+def test_a_history_policy_exports_to_every_form(policy_file, tmp_path):
+    """ONNX, numpy alone and C compute BenchInputs' features and the actor as mjcyl plays the file."""
+    from test_export import assert_forms_agree
+
+    from mjcyl import export
+
+    model = read_policy(policy_file)
+    net = export.network(model, NOMINAL.tau_max)
+    obs = export.check_states(net, TASKS["v2h"].theta0, TASKS["v2h"].theta_ref, 16.6, n=2000)
+    assert net.features == "bench" and obs.shape == (2000, 1 + 2 * HISTORY)
+    reference = policy_actions(model, obs)
+    assert np.std(reference) > 0.02  # the states reach what the actor tells apart (untrained: small torques)
+    assert_forms_agree(net, reference, obs, tmp_path, "bench")
