@@ -57,6 +57,7 @@ nav:
   - Recipes, trained again: recipe-check.md
   - Training studies: training.md
   - Robustness: robustness.md
+  - One controller for the bench: bench-controller.md
   - Leaderboard: leaderboard.md
   - Export to a board: export.md
   - On the bench: bench.md

@@ -98,11 +98,11 @@ class AnalyticVectorEnv(VectorEnv):
     ({name: (low, high)}, SI) drawn uniformly at its start; the sensor adds N(0, σ²) noise to θ and θ̇
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
     first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
-    lag is drawn uniformly from 0…`latency` steps at its episode's start, and with `noise_mix` its noise's
-    σ from U(0, 1) × `sensor_noise`. Starts: `starts` (None: the
-    task's start at rest), or with `targets` (an `mjcyl.lab.RandomTargets`) each episode's start and
-    target drawn as that set's are (the observation's θ_ref is each env's; the rewards' angle term is
-    then in units of REWARD_SPAN, a quarter turn, whatever the target's distance).
+    lag is drawn uniformly from 0…`latency` steps at its episode's start, and with `noise_mix` its
+    noise's σ from U(0, 1) × `sensor_noise`. Starts: `starts` (None: the task's start at rest), or with
+    `targets` (an `mjcyl.lab.RandomTargets`) each episode's start and target drawn as that set's are
+    (the observation's θ_ref is each env's; the rewards' angle term is then in units of REWARD_SPAN, a
+    quarter turn, whatever the target's distance).
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012
