@@ -394,7 +394,8 @@ class Evaluation(BaseCallback):
 
 class SensorEvaluation(Evaluation):
     """Evaluation on a fixed set of cylinders with the sensor: `env_kwargs` are AnalyticVectorEnv's
-    (num_envs cylinders drawn from its ranges, noise, latency), reset with the same seed each time,
+    (num_envs cylinders drawn from its ranges, noise, latency; with targets, each its start and
+    target too, else the task's), reset with the same seed each time,
     so every evaluation plays the same cylinders and noise — held out from the lab set, which is
     drawn from another seed. One greedy episode of 2048 steps on all of them in one numpy call.
     The metrics are over the cylinders: the mean ISE, ITSE and torque variation, the worst settling
@@ -411,6 +412,7 @@ class SensorEvaluation(Evaluation):
         env = AnalyticVectorEnv(**self.env_kwargs)
         obs, info = env.reset(seed=self.SEED)
         plants = list(env.plants)  # this episode's cylinders (an env whose episode ends draws another)
+        targets, starts = env.theta_refs.copy(), info["theta"].copy()  # and its targets and starts
 
         def act(obs: np.ndarray) -> np.ndarray:  # continuous: in τ_max, as the env takes them
             return policy_actions(self.model, obs).reshape(env.num_envs, -1)
@@ -420,8 +422,8 @@ class SensorEvaluation(Evaluation):
             episode_metrics(
                 theta[: k + 1, i],
                 tau[:k, i],
-                env.theta_ref,
-                env.theta0,
+                targets[i],
+                starts[i],
                 CONTROL_DT,
                 plants[i].tau_max,
                 env.episode_steps,

@@ -329,7 +329,6 @@ def train(
                 "plant": plant,
                 "action_type": action_type,
                 **sensor_kwargs(config),
-                "targets": None,  # from the task's start, to its target, as every evaluation
             }
             callbacks["evaluation"] = SensorEvaluation(
                 eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
