@@ -105,6 +105,46 @@ def test_the_batched_episodes_are_the_envs_own(model, lag):
     episodes.load(w0)
 
 
+def test_drawn_episodes_are_the_same_draws_for_every_policy_and_each_the_envs_own():
+    """A history actor on a config that draws every episode (cylinders, lags 0-2, random targets):
+    each policy of a generation meets the same `scenarios` draws, and the unperturbed one's episode
+    on draw j is what the env built for that cylinder, start, target and lag gives the controller;
+    each scored toward its own target, and the next generation draws anew."""
+    from mjcyl.lab import LAB
+
+    config = get_config("bench").replace(
+        buffer_size=1000, net_arch=(32, 32), ranges=LAB.ranges, sensor_noise=(0.0, 0.0), noise_mix=False, latency=2
+    )
+    plant = make_plant(None)
+    model = make_model(config, make_vec_env(config, H2V, "analytic", plant), H2V, plant, 0, None)
+    with torch.no_grad():
+        model.actor.mu[-2].weight.mul_(30.0)
+    draws = config.env_kwargs()
+    episodes = ActorEpisodes(model, H2V, plant, (0,), steps=120, draws=draws, scenarios=6)
+    es = SearchGradient(episodes.weights, 2, 0.02, 1e-3, seed=0, segments=episodes.segments)
+    es.ask()
+    angles = episodes.play_around(episodes.weights, es.factors, es.sigma)
+    assert angles.shape == (121, 5, 6) and np.all(angles[0] == angles[0, :1])  # the same starts for all
+    env = es_module.AnalyticVectorEnv(6, H2V, plant, action_type="continuous", episode_steps=121, **draws)
+    _, info = env.reset(seed=0)  # generation 0's draw, as the episodes drew it
+    assert np.array_equal(episodes.refs, env.theta_refs) and len(set(np.round(env.theta_refs, 6))) > 1
+    for j in range(6):
+        one = EllipticCylinderEnv(
+            task="h2v", backend="analytic", action_type="continuous", plant=env.plants[j],
+            theta0=float(info["theta"][j]), omega0=float(info["omega"][j]), theta_ref=float(env.theta_refs[j]),
+        )  # fmt: skip
+        controller = make_policy_controller(model, one.theta_ref, one.tau_max)
+        lag = int(env.lag[j])
+        theta = rollout(Latency(one, lag) if lag else one, controller).theta[:121]
+        # the shared products sum in float32 in another order than one actor's: 1e-7 apart, grown to ~3e-5 rad
+        np.testing.assert_allclose(angles[:, 4, j], theta, atol=1e-4)  # where an actor spins it on to 12 rad
+    scores = episodes.score(angles, hold_weight=1.0)
+    by_hand = objective(angles, env.theta_refs, episodes.settle_by - es_module.SETTLE_MARGIN, 1.0).mean(axis=1)
+    np.testing.assert_array_equal(scores, by_hand)
+    episodes.generation = 1
+    assert not np.array_equal(episodes.play_around(episodes.weights, es.factors, es.sigma)[0], angles[0])
+
+
 def swinging_up(monkeypatch):
     """Every evaluation reports settling by 0.5 s, so the hand-over to ES comes at the first."""
     real = Evaluation.evaluate

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from mjcyl.control.features import INPUTS
 from mjcyl.control.shipped import ALGORITHMS
-from mjcyl.lab import BENCH_RANGES, LAB
+from mjcyl.lab import BENCH_RANGES, LAB, TARGETS
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,8 @@ class TrainConfig:
     es_hold_weight: float = 1.0  # the objective's hold hinge, per rad beyond HOLD after the paper's settling time
     es_generations: int = 0  # at most this many generations
     es_eval_every: int = 5  # generations between the evaluations (best.zip and the stopping rule's)
+    # a config that draws its episodes (ranges, noise, targets): ES plays each generation's policies all on the
+    es_scenarios: int = 16  # same this many draws of them (new ones each generation), not on the task's start
     target_policy_noise: float = 0.2  # TD3: σ of the smoothing noise on the target action
     target_noise_clip: float = 0.5  # TD3: that noise's clip
     rollout_steps: int = 2048  # PPO: steps per env between updates (SB3's n_steps)
@@ -108,20 +110,36 @@ class TrainConfig:
             raise ValueError("saturation_penalty and action_search are for td3 (its actor's loss)")
         if self.action_search == 1 or self.action_search < 0:
             raise ValueError(f"action_search: 0 (off) or at least 2 torques, got {self.action_search}")
-        if self.es_directions and (self.algo != "td3" or self.ranges or any(self.sensor_noise) or self.eval_cylinders):
-            raise ValueError(
-                "es_directions: ES polishes a TD3 actor on the nominal plant and sensor (no ranges, noise)"
-            )
+        if self.es_directions and self.algo != "td3":
+            raise ValueError("es_directions: ES polishes a TD3 actor")
+        if self.es_directions and self.draws and self.es_scenarios < 1:
+            raise ValueError("es_scenarios: ES plays a config that draws its episodes on >= 1 of those draws")
         if self.es_directions < 0 or (self.es_directions and (self.es_generations < 1 or self.es_eval_every < 1)):
             raise ValueError("es_directions: 0 (off) or >= 1, with es_generations and es_eval_every >= 1")
         if (self.inputs == "bench") != (self.history > 0):
             raise ValueError('inputs "bench" and history >= 2 go together (BenchInputs reads the history)')
         if self.targets and self.explore_fraction:
             raise ValueError("targets draw each episode's start: set explore_fraction=0")
-        if self.es_directions and self.history:
-            raise ValueError("es_directions: ES plays the (θ, ω, θ_ref) observation, not a history")
         if self.action_penalty and self.algo == "dqn":
             raise ValueError("action_penalty is for the continuous algorithms (sac, td3, ppo)")
+
+    @property
+    def draws(self) -> bool:
+        """Whether each training episode draws its cylinder, sensor noise or start and target."""
+        return bool(self.ranges or any(self.sensor_noise) or self.targets)
+
+    def env_kwargs(self) -> dict:
+        """AnalyticVectorEnv's randomization, sensor and observation arguments for this config."""
+        return {
+            "ranges": {name: (low, high) for name, low, high in self.ranges},
+            "sensor_noise": tuple(self.sensor_noise),
+            "latency": self.latency,
+            "previous_action": self.previous_action,
+            "latency_mix": self.latency_mix,
+            "noise_mix": self.noise_mix,
+            "history": self.history,
+            "targets": TARGETS if self.targets else None,
+        }
 
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)

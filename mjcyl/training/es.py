@@ -42,6 +42,7 @@ import torch
 from stable_baselines3.common.logger import configure
 
 from analytic import Plant
+from mjcyl.lab import SUCCESS_BY
 from mjcyl.metrics import SETTLE_BAND
 from mjcyl.paper import reported
 from mjcyl.tasks import Task
@@ -58,9 +59,10 @@ SETTLE_MARGIN = 0.05  # s: the hinges start this much before the paper's settlin
 ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8  # Adam's defaults (Kingma & Ba), as in Salimans et al.
 
 
-def objective(theta: np.ndarray, theta_ref: float, settle_by: float, hold_weight: float) -> np.ndarray:
+def objective(theta: np.ndarray, theta_ref: float | np.ndarray, settle_by: float, hold_weight: float) -> np.ndarray:
     """The objective of episodes sampled at the control rate: theta (steps + 1, ...) from the start,
-    the angle after each step; one score per trailing index (lower better)."""
+    the angle after each step, toward theta_ref (one, or one per trailing index); one score per
+    trailing index (lower better)."""
     e = np.abs(theta - theta_ref)
     t = CONTROL_DT * np.arange(theta.shape[0]).reshape(-1, *([1] * (theta.ndim - 1)))
     late = t >= settle_by - 1e-9
@@ -68,15 +70,17 @@ def objective(theta: np.ndarray, theta_ref: float, settle_by: float, hold_weight
     return CONTROL_DT * np.sum(e * e + late * hinge, axis=0)
 
 
-def charged(theta: np.ndarray, lengths: np.ndarray, theta_ref: float) -> np.ndarray:
+def charged(theta: np.ndarray, lengths: np.ndarray, theta_ref: float | np.ndarray) -> np.ndarray:
     """The angles (steps + 1, n) of episodes of which env i's ended after lengths[i] steps: after an end
-    before the last step (the contact broke, or it diverged), the farther from θ_ref of where it ended
-    and of its start, held, so that breaking the contact never scores better than not moving."""
+    before the last step (the contact broke, or it diverged), the farther from θ_ref (one, or env i's)
+    of where it ended and of its start, held, so that breaking the contact never scores better than
+    not moving."""
     theta = theta.copy()
+    refs = np.broadcast_to(theta_ref, theta.shape[1:])
     for i in np.flatnonzero(lengths < theta.shape[0] - 1):
         k = lengths[i]
         ended, start = theta[k, i], theta[0, i]
-        theta[k + 1 :, i] = ended if abs(ended - theta_ref) >= abs(start - theta_ref) else start
+        theta[k + 1 :, i] = ended if abs(ended - refs[i]) >= abs(start - refs[i]) else start
     return theta
 
 
@@ -162,10 +166,21 @@ class SearchGradient:
 class ActorEpisodes:
     """Many versions of one TD3 actor (its weights as flat vectors) played at once on the analytic
     backend from the task's start at rest, each on every lag in `lags`: the actor's own input
-    features, then its layers sharing each product with the mean's matrix."""
+    features, then its layers sharing each product with the mean's matrix. With `draws` (a config's
+    AnalyticVectorEnv arguments that draw each episode: ranges, noise, lags, targets, a history),
+    each on the same `scenarios` draws instead, new ones for each `generation`; with targets, the
+    hinges start at SUCCESS_BY (the lab set's success), each episode toward its own target."""
 
     def __init__(
-        self, model, task: Task, plant: Plant, lags: tuple[int, ...], steps: int, previous_action: bool = False
+        self,
+        model,
+        task: Task,
+        plant: Plant,
+        lags: tuple[int, ...],
+        steps: int,
+        previous_action: bool = False,
+        draws: dict | None = None,
+        scenarios: int = 0,
     ) -> None:
         actor = model.policy.actor
         modules = list(actor.mu)
@@ -179,7 +194,11 @@ class ActorEpisodes:
         self.task, self.plant, self.lags, self.steps = task, plant, tuple(lags), steps
         self.previous_action = previous_action
         self.spec = task
-        self.settle_by = settle_by(task, plant)
+        self.draws, self.scenarios, self.generation = draws, scenarios, 0
+        targets = draws is not None and draws.get("targets") is not None
+        self.settle_by = SUCCESS_BY if targets else settle_by(task, plant)
+        self.width = scenarios if draws is not None else len(self.lags)  # episodes per policy
+        self.refs = np.full(self.width, task.theta_ref)  # each episode's target (the last generation's)
 
     @property
     def segments(self) -> list[tuple[int, int] | int]:
@@ -234,20 +253,34 @@ class ActorEpisodes:
         return self._episodes(2 * n + 1, layer)
 
     def _episodes(self, p: int, layer) -> np.ndarray:
-        """The angles of p policies, each on every lag: `layer(j, x)` the j-th layer's output on x (p, lags, in)."""
-        n = len(self.lags)
-        env = AnalyticVectorEnv(
-            p * n,
-            self.task,
-            self.plant,
-            action_type="continuous",
-            episode_steps=self.steps + 1,
-            latency=max(self.lags),
-            previous_action=self.previous_action,
-        )
-        obs, info = env.reset(seed=0)
-        env.lag[:] = np.tile(self.lags, p)
+        """The angles of p policies, each on every lag (or scenario): `layer(j, x)` the j-th layer's output on
+        x (p, width, in)."""
+        n = self.width
+        episode_steps = self.steps + 1
+        if self.draws is None:
+            env = AnalyticVectorEnv(
+                p * n,
+                self.task,
+                self.plant,
+                action_type="continuous",
+                episode_steps=episode_steps,
+                latency=max(self.lags),
+                previous_action=self.previous_action,
+            )
+            obs, info = env.reset(seed=0)
+            env.lag[:] = np.tile(self.lags, p)
+        else:
+            drawn, env = (
+                AnalyticVectorEnv(k, self.task, self.plant, action_type="continuous", episode_steps=episode_steps,
+                                  **self.draws)
+                for k in (n, p * n)
+            )  # fmt: skip
+            drawn.reset(seed=self.generation)  # the generation's n draws
+            obs, info = env.reset(seed=self.generation)
+            _tile(env, drawn)
+            info = {**info, "theta": env.theta.copy()}  # the tiled starts, where play reads the first angles
         obs = env._observation()  # with each env's lag from its first reading on (all readings are the start's)
+        self.refs = env.theta_refs[:n].copy()
 
         def act(obs: np.ndarray) -> np.ndarray:  # in τ_max, as the env takes them
             x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
@@ -258,12 +291,25 @@ class ActorEpisodes:
 
         with torch.no_grad():
             theta, _, lengths = play(env, obs, info, act, self.steps)
-        return charged(theta, lengths, self.spec.theta_ref).reshape(self.steps + 1, p, n)
+        return charged(theta, lengths, env.theta_refs).reshape(self.steps + 1, p, n)
 
     def score(self, angles: np.ndarray, hold_weight: float) -> np.ndarray:
-        """The objective of each policy of `angles` (as `play_around` gives them), averaged over the lags."""
+        """The objective of each policy of `angles` (as `play_around` gives them), averaged over the lags
+        (or scenarios)."""
         start = self.settle_by - SETTLE_MARGIN
-        return objective(angles, self.spec.theta_ref, start, hold_weight).mean(axis=1)
+        return objective(angles, self.refs, start, hold_weight).mean(axis=1)
+
+
+def _tile(env: AnalyticVectorEnv, drawn: AnalyticVectorEnv) -> None:
+    """Every block of `env` started as `drawn`'s envs were (cylinders, starts, targets, lags and noise
+    scales), so that each policy of a generation meets the same draws."""
+    index = np.tile(np.arange(drawn.num_envs), env.num_envs // drawn.num_envs)
+    env.plants = [drawn.plants[i] for i in index]
+    if env.ranges:
+        env.plant = Plant.stack(env.plants)
+    for name in ("theta", "omega", "theta_refs", "reward_theta0", "lag", "safe", "noise"):
+        getattr(env, name)[:] = getattr(drawn, name)[index]
+    env._sense(env._all, fill=True)
 
 
 def settle_by(task: Task, plant: Plant) -> float:
@@ -300,8 +346,12 @@ def polish(
     most, with an evaluation every `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the
     stopping rule, which starts its patience afresh) and a checkpoint (no replay buffer) after each.
     `model.num_timesteps` counts ES's env steps too. The model's actor ends as ES's mean."""
-    steps = round(config.es_horizon * settle_by(task, plant) / CONTROL_DT)
-    episodes = ActorEpisodes(model, task, plant, lags(config), steps, config.previous_action)
+    draws = config.env_kwargs() if config.draws else None
+    by = SUCCESS_BY if config.targets else settle_by(task, plant)
+    steps = round(config.es_horizon * by / CONTROL_DT)
+    episodes = ActorEpisodes(
+        model, task, plant, lags(config), steps, config.previous_action, draws, config.es_scenarios
+    )
     if resumed is None:
         model.set_parameters(str(best_path), exact_match=True, device="cpu")
     es = SearchGradient(
@@ -318,13 +368,14 @@ def polish(
             es.restore(resumed["es"], dict(arrays))
     keeper.parts["es"] = es
     evaluation.rule.min_gain = 0.0  # ES lowers the ISE in steps each below fast's 1 %: any new best is a gain
-    per_generation = (2 * config.es_directions + 1) * len(episodes.lags) * steps
+    per_generation = (2 * config.es_directions + 1) * episodes.width * steps
     start, before = time.perf_counter(), log.elapsed
     from tqdm.auto import tqdm
 
     bar = tqdm(total=config.es_generations, initial=es.steps, unit="gen", desc="ES", disable=not progress)
     try:
         while es.steps < config.es_generations:
+            episodes.generation = es.steps  # a generation's draws, the same after a resume
             es.ask()
             scores = episodes.score(episodes.play_around(es.w, es.factors, es.sigma), config.es_hold_weight)
             es.tell(scores[:-1])

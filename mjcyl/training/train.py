@@ -30,7 +30,7 @@ from mjcyl.control.features import BenchInputs, TaskScaling, bench_kwargs, scali
 from mjcyl.control.trained import algorithm_class
 from mjcyl.env import BACKENDS, EllipticCylinderEnv, make_plant
 from mjcyl.files import json_default, write_atomic
-from mjcyl.lab import TARGETS
+from mjcyl.lab import SUCCESS_BY
 from mjcyl.tasks import Task, get_task
 from mjcyl.timing import CONTROL_DT
 from mjcyl.training.callbacks import (
@@ -129,10 +129,10 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
             starts=region,
             reward_scale=config.reward_scale,
             reward_floor=config.reward_floor,
-            **sensor_kwargs(config),
+            **config.env_kwargs(),
         )
     else:  # one analytic env
-        if sensor_kwargs(config) != sensor_kwargs(FAST):
+        if config.env_kwargs() != FAST.env_kwargs():
             raise ValueError("ranges, noise, latency, previous action, history, targets: train on a vector env only")
 
         def one() -> gym.Env:
@@ -151,20 +151,6 @@ def make_vec_env(config: TrainConfig, task: Task, backend: str, plant: Plant) ->
     if config.algo != "dqn" and config.action_penalty:
         venv = ActionPenalty(venv, config.action_penalty, config.reward_scale)
     return VecMonitor(venv)
-
-
-def sensor_kwargs(config: TrainConfig) -> dict:
-    """AnalyticVectorEnv's randomization and sensor arguments for `config`."""
-    return {
-        "ranges": {name: (low, high) for name, low, high in config.ranges},
-        "sensor_noise": tuple(config.sensor_noise),
-        "latency": config.latency,
-        "previous_action": config.previous_action,
-        "latency_mix": config.latency_mix,
-        "noise_mix": config.noise_mix,
-        "history": config.history,
-        "targets": TARGETS if config.targets else None,
-    }
 
 
 def algorithm(config: TrainConfig):
@@ -328,10 +314,16 @@ def train(
                 "task": spec,
                 "plant": plant,
                 "action_type": action_type,
-                **sensor_kwargs(config),
+                **config.env_kwargs(),
             }
             callbacks["evaluation"] = SensorEvaluation(
-                eval_kwargs, config.eval_freq, out / "best.zip", rule, log, out / "eval.csv"
+                eval_kwargs,
+                config.eval_freq,
+                out / "best.zip",
+                rule,
+                log,
+                out / "eval.csv",
+                handover=(SUCCESS_BY, config.es_after) if config.es_directions else None,  # every cylinder held
             )
         else:
             callbacks["evaluation"] = Evaluation(
