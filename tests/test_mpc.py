@@ -47,8 +47,9 @@ def test_the_mpc_refuses_a_field_and_discrete_actions():
 
 @pytest.fixture(scope="module")
 def v2h_tvlqr() -> tuple[EllipticCylinderEnv, TVLQR]:
-    """The TVLQR for v2h and its env: its plan is IPOPT's 6 s, solved once for the tests below."""
-    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous")
+    """The TVLQR for v2h from a start rolling away from the target at 1.5 rad/s, and its env: its plan
+    is IPOPT's 6-10 s, solved once for the tests below."""
+    env = EllipticCylinderEnv(task="v2h", backend="analytic", action_type="continuous", omega0=-1.5)
     return env, TVLQR(Design.of(env))
 
 
@@ -56,7 +57,8 @@ def v2h_tvlqr() -> tuple[EllipticCylinderEnv, TVLQR]:
 def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr(v2h_tvlqr):
     env, controller = v2h_tvlqr
     x, u = controller.x_plan, controller.u_plan
-    assert x[:, 0] == pytest.approx([env.theta0, 0.0]) and x[:, -1] == pytest.approx([env.theta_ref, 0.0], abs=1e-9)
+    assert x[:, 0] == pytest.approx([env.theta0, env.omega0])
+    assert x[:, -1] == pytest.approx([env.theta_ref, 0.0], abs=1e-9)
     assert np.all(np.abs(u) <= env.tau_max * (1 + 1e-4))  # IPOPT relaxes bounds a hair; what is played is clipped
     normal, _ = model(Design.of(env))[1](x[:, :-1], u[None, :])
     assert np.all(np.asarray(normal) >= 0.1 * env.plant.mass * env.plant.g - 1e-9)
@@ -69,7 +71,7 @@ def test_tvlqrs_plan_ends_at_rest_on_target_and_its_last_gain_is_the_targets_lqr
 def test_tvlqr_is_within_1_percent_of_the_dp_and_holds_within_1_mrad(v2h_tvlqr):
     env, controller = v2h_tvlqr
     traj = rollout(env, controller)
-    discrete = EllipticCylinderEnv(task="v2h", backend="analytic")
+    discrete = EllipticCylinderEnv(task="v2h", backend="analytic", omega0=env.omega0)  # a plan from rest: 1.24 x
     dp = rollout(discrete, make_controller("dp", discrete, progress=False)).metrics()["ise"]
     metrics = traj.metrics()
     assert metrics["ise"] <= 1.01 * dp and metrics["error_band"] < 1e-3, (metrics, dp)

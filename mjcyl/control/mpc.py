@@ -11,7 +11,7 @@ env holds it). The stage cost is the ISE the benchmark scores, so with a horizon
 swing-up the MPC approaches the DP's optimum with continuous torques. The contact limits are those
 of the plant's rolling model (analytic.plant: N = m (g + z̈), F = m ẍ) with the margins of its safe
 speed. Each solve starts from the last one's plan shifted by a step; the first is solved when the
-controller is built, from the task's start at rest, so no step waits for a cold solve.
+controller is built, from the task's start (at rest or moving), so no step waits for a cold solve.
 
 What the model leaves out: rolling resistance, actuator lag and slew limits (the plant may have
 them; the MPC is designed on the nominal cylinder and plays against the true one). A field actuator
@@ -122,12 +122,12 @@ class MPC(Controller):
         opti, X, U, start, cost = program(design, n)
         opti.minimize(cost + design.dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2))
         self._program = (opti, X, U, start)
-        start_state = np.array([design.task.theta0, 0.0])
+        start_state = np.array([design.task.theta0, design.task.omega0])
         self._first = self._solve(start_state, np.tile(start_state[:, None], (1, n + 1)), np.zeros(n))
         self.reset()
 
     def reset(self) -> None:
-        self._plan = self._first  # the solve from the task's start at rest, made when built
+        self._plan = self._first  # the solve from the task's start, made when built
 
     def _solve(self, x: np.ndarray, guess_x: np.ndarray, guess_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return solve(*self._program, x, guess_x, guess_u)

@@ -1,7 +1,7 @@
 """Trajectory optimization, then a time-varying LQR to track it, then the LQR at the target.
 
 When built, the controller solves the MPC's program (mjcyl.control.mpc: the ISE, the torque bound,
-the hop and slip limits) once, from the task's start at rest over PLAN seconds, ending at the target
+the hop and slip limits) once, from the task's start (at rest or moving) over PLAN seconds, ending at the target
 at rest: the nominal swing-up (x*_k, u*_k). Along it the step map is linearized,
 δx_{k+1} = A_k δx_k + B_k δu_k, and the Riccati recursion run backwards from the target's
 infinite-horizon cost-to-go S_N (the LQR of mjcyl.control.lqr on the same Q and R):
@@ -35,7 +35,7 @@ class TVLQR(Controller):
 
         self.design, n = design, max(1, round(plan_s / design.dt))
         ref, tau_max = design.task.theta_ref, design.tau_max
-        x0 = np.array([design.task.theta0, 0.0])
+        x0 = np.array([design.task.theta0, design.task.omega0])
         # The program is not convex: IPOPT is started twice, from the straight line to the target and
         # from the plan of the MPC's soft-ended program (solved from standing still), and the plan of
         # least ISE that ends at the target at rest is kept.
@@ -51,7 +51,9 @@ class TVLQR(Controller):
             if opti.stats()["success"]:
                 plans.append(plan)
         if not plans:
-            raise RuntimeError(f"TVLQR found no plan from {x0[0]:g} rad to {ref:g} rad at rest in {plan_s:g} s")
+            raise RuntimeError(
+                f"TVLQR found no plan from {x0[0]:g} rad, {x0[1]:g} rad/s to {ref:g} rad at rest in {plan_s:g} s"
+            )
         self.x_plan, self.u_plan = min(plans, key=lambda p: float(np.sum((p[0][0] - ref) ** 2)))
         advance = step_map(design)
         x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
