@@ -324,7 +324,9 @@ BENCH = TD3_SWING.replace(
     latency=4,  # issue 31: 0-4 steps late,
     latency_mix=True,  # drawn per episode
     episode_steps=512,  # chosen: a target a revolution away takes the oracle 1.4 s (nominal, 0 to 2π), then the hold
-    eval_cylinders=16,  # as robust's: best.zip on 16 held-out cylinders with the sensor, from the task's start
+    eval_cylinders=16,  # as robust's: best.zip on 16 held-out cylinders with the sensor, and random targets
+    # measured (scripts/bench_train.py --profile bench): each evaluation (16 episodes of 2048 steps) costs ~10 s,
+    eval_freq=25_000,  # at fast's 5,000 the evaluations took 55 % of the training's time
     timesteps=5_000_000,  # chosen: the issue's 2 h on 2 cores at TD3's ~700 env steps/s
 )
 
