@@ -3,7 +3,7 @@ both backends, with the robust DQN's torque variation on the same episodes as th
 
     python scripts/bench_goals.py --controller td3 --policy FILE [--tasks h2v ...] [--backends analytic]
                                   [--lab-size 100] [--targets 200] [--out bench-goals] [--workers 2]
-                                  [--write docs/bench/NAME.md]
+                                  [--write docs/bench-goals/NAME.md]
 
 Every figure is mjcyl robustness's (mjcyl.study.robustness; cases stored in OUT/cells, so a rerun and
 other controllers reuse the oracles): per task and backend, the lab set and a fresh draw of it
