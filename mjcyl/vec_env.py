@@ -173,6 +173,8 @@ class AnalyticVectorEnv(VectorEnv):
         self.latency_mix = bool(latency_mix)
         self.noise_mix = bool(noise_mix)
         self.noise = np.ones((num_envs, 1))  # each env's share of sensor_noise this episode (noise_mix)
+        # > 0: the sensor's noise repeats every this many envs (ES's policies each on the same draws)
+        self.noise_period = 0
         self.lag = np.full(num_envs, latency)  # each env's latency this episode
 
         big = np.finfo(np.float32).max
@@ -389,7 +391,11 @@ class AnalyticVectorEnv(VectorEnv):
         """The sensor reads the envs at `index`: fill their history with it (a start), or push it."""
         reading = np.stack([self.theta[index], self.omega[index]], axis=1)
         if self.sigma.any():
-            reading += self.np_random.normal(0.0, 1.0, reading.shape) * self.sigma * self.noise[index]
+            if self.noise_period:
+                draws = self.np_random.normal(0.0, 1.0, (self.noise_period, 2))[index % self.noise_period]
+            else:
+                draws = self.np_random.normal(0.0, 1.0, reading.shape)
+            reading += draws * self.sigma * self.noise[index]
         if fill:
             self._readings[:, index] = reading
         else:  # every env at once

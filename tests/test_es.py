@@ -145,6 +145,21 @@ def test_drawn_episodes_are_the_same_draws_for_every_policy_and_each_the_envs_ow
     assert not np.array_equal(episodes.play_around(episodes.weights, es.factors, es.sigma)[0], angles[0])
 
 
+def test_every_policy_of_a_generation_reads_the_same_sensor_noise():
+    """With the bench's noisy sensor (0-2 x the lab's, drawn per episode): σ = 0 makes every policy of a
+    generation the mean, so its episodes on each draw are the same only if each reads the same noise
+    as the others on that draw (common random numbers: ES compares policies, not noise)."""
+    config = get_config("bench").replace(buffer_size=1000, net_arch=(32, 32), latency=1)
+    plant = make_plant(None)
+    model = make_model(config, make_vec_env(config, H2V, "analytic", plant), H2V, plant, 0, None)
+    episodes = ActorEpisodes(model, H2V, plant, (0,), steps=60, draws=config.env_kwargs(), scenarios=4)
+    es = SearchGradient(episodes.weights, 3, 0.02, 1e-3, seed=0, segments=episodes.segments)
+    es.ask()
+    angles = episodes.play_around(episodes.weights, es.factors, 0.0)
+    assert angles.shape == (61, 7, 4) and len(set(np.round(angles[-1, 0], 6))) == 4  # four draws, four episodes
+    np.testing.assert_array_equal(angles, np.broadcast_to(angles[:, :1], angles.shape))
+
+
 def swinging_up(monkeypatch):
     """Every evaluation reports settling by 0.5 s, so the hand-over to ES comes at the first."""
     real = Evaluation.evaluate

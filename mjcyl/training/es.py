@@ -302,8 +302,9 @@ class ActorEpisodes:
 
 def _tile(env: AnalyticVectorEnv, drawn: AnalyticVectorEnv) -> None:
     """Every block of `env` started as `drawn`'s envs were (cylinders, starts, targets, lags and noise
-    scales), so that each policy of a generation meets the same draws."""
+    scales) and reading the same noise, so that each policy of a generation meets the same draws."""
     index = np.tile(np.arange(drawn.num_envs), env.num_envs // drawn.num_envs)
+    env.noise_period = drawn.num_envs
     env.plants = [drawn.plants[i] for i in index]
     if env.ranges:
         env.plant = Plant.stack(env.plants)
