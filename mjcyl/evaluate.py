@@ -77,6 +77,7 @@ def evaluate(
         **{k: v for k, v in env.plant.to_dict().items() if k != "g"},
         "tau_max": env.tau_max,
         "theta0": env.theta0,
+        "omega0": env.omega0,
         "theta_ref": env.theta_ref,
         "sensor_noise": list(sensor_noise) if sensor_noise is not None else None,
         "latency": latency,

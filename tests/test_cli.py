@@ -116,16 +116,22 @@ def test_evaluate_takes_the_realism_options():
 
 def test_evaluate_takes_any_start_and_target():
     """SU from the h2v start to a target a revolution on (π/2 + 2π, the major axis: unstable), and from
-    another start back to rest on the minor axis: each settles where it was told, the truth says."""
+    another start back to rest on the minor axis, at rest and rolling toward it: each settles where it
+    was told, the truth says, and the head start toward the target lowers the ISE."""
     import json
 
-    for start, target in ((None, math.pi / 2 + 2 * math.pi), (0.4, -math.pi)):
+    ise = []
+    for start, speed, target in ((None, None, math.pi / 2 + 2 * math.pi), (0.4, None, -math.pi), (0.4, -2.0, -math.pi)):
         given = [*(["--theta0", str(start)] if start is not None else []), "--theta-ref", str(target)]
+        given += ["--omega0", str(speed)] if speed is not None else []
         out = cli("evaluate", "--controller", "su", "--task", "h2v", "--backend", "analytic", "--json", *given)
         assert out.returncode == 0, out.stderr
         result = json.loads(out.stdout)
         assert result["theta_ref"] == target and result["theta0"] == (start if start is not None else 0.0)
+        assert result["omega0"] == (speed or 0.0)
         assert result["settling_time"] is not None and result["error_band"] < 0.02, result
+        ise.append(result["ise"])
+    assert ise[2] < ise[1]
     assert cli("evaluate", "--controller", "su", "--theta-ref", "1e9").returncode == 2  # past |θ| ≤ 32π
 
 

@@ -185,7 +185,10 @@ def add_episode_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--task", default="h2v", choices=sorted(TASKS), help=f"default h2v ({tasks})")
     parser.add_argument(
-        "--theta0", type=float, metavar="RAD", help="start at this angle, at rest, instead of the task's (|θ| ≤ 32π)"
+        "--theta0", type=float, metavar="RAD", help="start at this angle instead of the task's (|θ| ≤ 32π)"
+    )
+    parser.add_argument(
+        "--omega0", type=float, metavar="RAD_PER_S", help="start at this speed instead of at rest (the task's)"
     )
     parser.add_argument(
         "--theta-ref", type=float, metavar="RAD",
@@ -302,6 +305,7 @@ def episode(args: argparse.Namespace):
         args.controller,
         task=args.task,
         theta0=args.theta0,
+        omega0=args.omega0,
         theta_ref=args.theta_ref,
         backend=args.backend,
         policy=args.policy,

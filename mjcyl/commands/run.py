@@ -16,7 +16,10 @@ def run(args: argparse.Namespace) -> int:
     from mjcyl.timing import CONTROL_DT
 
     steps = round(args.duration / CONTROL_DT)
-    env_kwargs = {"task": args.task, "theta0": args.theta0, "theta_ref": args.theta_ref, "backend": args.backend}
+    env_kwargs = {
+        "task": args.task, "theta0": args.theta0, "omega0": args.omega0, "theta_ref": args.theta_ref,
+        "backend": args.backend,
+    }  # fmt: skip
     env_kwargs.update(plant_values(args))
     sensor = {"sensor_noise": args.sensor_noise, "latency": args.latency, "angle_only": args.angle_only}
     env, controller = designed(
