@@ -30,7 +30,8 @@ class TVLQR(Controller):
 
     action_type = "continuous"
 
-    def __init__(self, design: Design, plan_s: float = PLAN) -> None:
+    def __init__(self, design: Design, plan_s: float = PLAN, torque_weight: float = LQR_R_TAU_MAX) -> None:
+        """torque_weight: R in units of τ_max² (SU's by default); more is softer gains, less noise passed on."""
         import casadi as ca
 
         self.design, n = design, max(1, round(plan_s / design.dt))
@@ -58,7 +59,7 @@ class TVLQR(Controller):
         advance = step_map(design)
         x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
         jacobians = ca.Function("AB", [x, u], [ca.jacobian(advance(x, u), x), ca.jacobian(advance(x, u), u)])
-        self.R = np.array([[LQR_R_TAU_MAX / tau_max**2]])
+        self.R = np.array([[torque_weight / tau_max**2]])
         A_ref, B_ref, self.tau_eq = linearize(design.plant.replace(actuator_lag=0.0), ref, design.dt)
         self.K_ref, S = lqr(A_ref, B_ref, LQR_Q, self.R)
         self.gains = np.empty((n, 1, 2))
