@@ -99,9 +99,11 @@ def test_the_simulated_device_is_the_env_on_the_wall_clock():
     replay.reset(seed=0)
     theta = [replay.step(np.array([tau / env.tau_max], dtype=np.float32))[4]["theta"] for tau in truth.tau]
     assert np.array_equal(np.array(theta), truth.theta[1:])
-    # each sample the loop read is the device's state then, or a step before where it came late
+    # each sample the loop read is the device's state then, or a step either side: the device steps on
+    # its own clock in its own process, so a tick that comes late reads a step before (the reading came
+    # late) or one after (the device stepped first)
     for k, read in enumerate(run.samples.theta[: len(truth.theta)]):
-        assert read in (truth.theta[k], truth.theta[max(0, k - 1)]), k
+        assert read in truth.theta[max(0, k - 1) : k + 2], k
     assert truth.metrics()["ise"] > 0 and abs(truth.theta[-1] - env.theta_ref) < 0.1
 
 
