@@ -306,8 +306,8 @@ def train(
     callbacks: dict = {"log": log}
     if not select_reward:
         action_type = "discrete" if config.algo == "dqn" else "continuous"
-        eval_kwargs = {"task": spec, "backend": backend, "plant": plant, "action_type": action_type}
         rule = StoppingRule(config.patience, config.min_gain)
+        common = (config.eval_freq, out / "best.zip", rule, log, out / "eval.csv")
         if config.eval_cylinders > 0:
             eval_kwargs = {
                 "num_envs": config.eval_cylinders,
@@ -318,21 +318,14 @@ def train(
             }
             callbacks["evaluation"] = SensorEvaluation(
                 eval_kwargs,
-                config.eval_freq,
-                out / "best.zip",
-                rule,
-                log,
-                out / "eval.csv",
+                *common,
                 handover=(SUCCESS_BY, config.es_after) if config.es_directions else None,  # every cylinder held
             )
         else:
+            eval_kwargs = {"task": spec, "backend": backend, "plant": plant, "action_type": action_type}
             callbacks["evaluation"] = Evaluation(
                 eval_kwargs,
-                config.eval_freq,
-                out / "best.zip",
-                rule,
-                log,
-                out / "eval.csv",
+                *common,
                 config.hold_band,
                 config.hold_latency,
                 (settle_by(spec, plant), config.es_after) if config.es_directions else None,
