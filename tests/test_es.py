@@ -17,7 +17,15 @@ from mjcyl.timing import CONTROL_DT
 from mjcyl.training import es as es_module
 from mjcyl.training import get_config, train
 from mjcyl.training.callbacks import Checkpoint, Evaluation
-from mjcyl.training.es import HOLD, SETTLE_WEIGHT, ActorEpisodes, SearchGradient, centred_ranks, objective
+from mjcyl.training.es import (
+    HOLD,
+    SETTLE_WEIGHT,
+    ActorEpisodes,
+    SearchGradient,
+    centred_ranks,
+    objective,
+    roughness,
+)
 from mjcyl.training.train import make_model, make_vec_env
 from mjcyl.wrappers import Latency
 
@@ -72,6 +80,14 @@ def test_the_objective_by_hand():
     assert got == pytest.approx(hand, rel=1e-12)
     late = objective(ref + e, ref, 0.0, hold_weight=0.0)  # from sample 0: 0.1 and 0.03 are beyond 20 mrad
     assert late == pytest.approx(CONTROL_DT * (np.sum(e**2) + SETTLE_WEIGHT * (0.08 + 0.01)), rel=1e-12)
+
+
+def test_the_roughness_by_hand():
+    """Σ (a_k − a_(k−1))² Δt over each env's first episode: env 1's ended after 2 steps, so its jump
+    from 1 to −1 (its next episode's first action) is not charged."""
+    actions = np.array([[0.0, 1.0], [0.5, 1.0], [0.5, -1.0], [1.0, 0.0]])
+    got = roughness(actions, np.array([4, 2]))
+    np.testing.assert_allclose(got, [CONTROL_DT * (0.25 + 0.0 + 0.25), 0.0], rtol=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -135,9 +151,13 @@ def test_drawn_episodes_are_the_same_draws_for_every_policy_and_each_the_envs_ow
         )  # fmt: skip
         controller = make_policy_controller(model, one.theta_ref, one.tau_max)
         lag = int(env.lag[j])
-        theta = rollout(Latency(one, lag) if lag else one, controller).theta[:121]
+        traj = rollout(Latency(one, lag) if lag else one, controller)
         # the shared products sum in float32 in another order than one actor's: 1e-7 apart, grown to ~3e-5 rad
-        np.testing.assert_allclose(angles[:, 4, j], theta, atol=1e-4)  # where an actor spins it on to 12 rad
+        np.testing.assert_allclose(angles[:, 4, j], traj.theta[:121], atol=1e-4)  # where an actor spins it to 12 rad
+        if len(traj.tau) >= 120:  # the roughness of the torques it asked for, in τ_max (none ended early)
+            steps = np.diff(np.asarray(traj.tau[:120]) / one.tau_max)
+            # the angles' ~3e-5 rad through the 30 x weights: 0.2 % apart (a step off or a wrong mask: far more)
+            assert episodes.roughness[4, j] == pytest.approx(CONTROL_DT * np.sum(steps**2), rel=1e-2, abs=1e-6)
     scores = episodes.score(angles, hold_weight=1.0)
     by_hand = objective(angles, env.theta_refs, episodes.settle_by - es_module.SETTLE_MARGIN, 1.0).mean(axis=1)
     np.testing.assert_array_equal(scores, by_hand)

@@ -64,7 +64,7 @@ class TrainConfig:
     previous_action: bool = False  # the last action's torque (in τ_max) as a fourth input
     latency_mix: bool = False  # each training episode's lag drawn from 0…latency steps, not always latency
     eval_cylinders: int = 0  # > 0: evaluate on that many cylinders drawn from `ranges` with the sensor
-    noise_mix: bool = False  # each training episode's sensor noise σ drawn from U(0, 1) x sensor_noise
+    noise_mix: bool = False  # each training episode's sensor noise: none or U(0, 1) x sensor_noise (vec_env)
     # -- a policy for any target (issue 31) ------------------------------------------------------------
     history: int = 0  # with inputs "bench": the policy sees the last that many angle readings and its torques
     targets: bool = False  # each training episode's start and target drawn as mjcyl.lab.TARGETS draws them
@@ -90,6 +90,7 @@ class TrainConfig:
     es_learning_rate: float = 3e-3  # Adam's step on the search gradient
     es_horizon: float = 2.0  # ES's episodes (from the task's start at rest) last this many paper's settling times
     es_hold_weight: float = 1.0  # the objective's hold hinge, per rad beyond HOLD after the paper's settling time
+    es_smooth_weight: float = 0.0  # the objective's Σ (a_k − a_(k−1))² Δt term (actions in τ_max), per τ_max² s
     es_generations: int = 0  # at most this many generations
     es_eval_every: int = 5  # generations between the evaluations (best.zip and the stopping rule's)
     # a config that draws its episodes (ranges, noise, targets): ES plays each generation's policies all on the

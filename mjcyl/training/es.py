@@ -25,8 +25,10 @@ hinges from t_s, 50 ms before the paper's settling time, on:
 
     Σ e² Δt  +  Σ_{t ≥ t_s} Δt [hold_weight · relu(|e| − HOLD) + SETTLE_WEIGHT · relu(|e| − SETTLE_BAND)]
 
-The ISE alone trades the hold for the swing-up (h2v: 1.005 × the DP's ISE, but settling 0.81 s and
-a band of 5.9 mrad); the reward's return instead still cost 8 % of ISE after 200 generations.
+plus, with `es_smooth_weight` w > 0, w · Σ (a_k − a_(k−1))² Δt on the actions in τ_max (issue 31's
+std(Δτ)/τ_max, squared, per second). The ISE alone trades the hold for the swing-up (h2v: 1.005 × the
+DP's ISE, but settling 0.81 s and a band of 5.9 mrad); the reward's return instead still cost 8 % of
+ISE after 200 generations.
 Nothing of ES is stored in the policy: it stays a TD3 actor, saved and played as any.
 """
 
@@ -82,6 +84,15 @@ def charged(theta: np.ndarray, lengths: np.ndarray, theta_ref: float | np.ndarra
         ended, start = theta[k, i], theta[0, i]
         theta[k + 1 :, i] = ended if abs(ended - refs[i]) >= abs(start - refs[i]) else start
     return theta
+
+
+def roughness(actions: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Σ (a_k − a_(k−1))² Δt of each env's first episode: actions (steps, n) in τ_max, as `play` played
+    them, of which env i's first episode took lengths[i]. Per second of episode it is the square of the
+    goals' std(Δτ)/τ_max (issue 31) where the torque steps have no mean."""
+    steps = np.diff(actions, axis=0)
+    first = np.arange(1, actions.shape[0])[:, None] < lengths[None, :]
+    return CONTROL_DT * np.sum(np.where(first, steps * steps, 0.0), axis=0)
 
 
 def centred_ranks(scores: np.ndarray) -> np.ndarray:
@@ -199,6 +210,7 @@ class ActorEpisodes:
         self.settle_by = SUCCESS_BY if targets else settle_by(task, plant)
         self.width = scenarios if draws is not None else len(self.lags)  # episodes per policy
         self.refs = np.full(self.width, task.theta_ref)  # each episode's target (the last generation's)
+        self.roughness: np.ndarray = np.zeros(self.width)  # each episode's Σ (Δa)² Δt (the last played)
 
     @property
     def segments(self) -> list[tuple[int, int] | int]:
@@ -282,22 +294,26 @@ class ActorEpisodes:
         obs = env._observation()  # with each env's lag from its first reading on (all readings are the start's)
         self.refs = env.theta_refs[:n].copy()
 
+        actions = []
+
         def act(obs: np.ndarray) -> np.ndarray:  # in τ_max, as the env takes them
             x = self.features(torch.as_tensor(obs)).reshape(p, n, -1)
             for j in range(len(self.layers)):
                 x = layer(j, x)
                 x = self.activations[j](x) if j < len(self.activations) else torch.tanh(x)
-            return x.reshape(p * n, 1).numpy().astype(np.float64)
+            actions.append(x.reshape(p * n).numpy().astype(np.float64))
+            return actions[-1][:, None]
 
         with torch.no_grad():
             theta, _, lengths = play(env, obs, info, act, self.steps)
+        self.roughness = roughness(np.array(actions), lengths).reshape(p, n)
         return charged(theta, lengths, env.theta_refs).reshape(self.steps + 1, p, n)
 
-    def score(self, angles: np.ndarray, hold_weight: float) -> np.ndarray:
+    def score(self, angles: np.ndarray, hold_weight: float, smooth_weight: float = 0.0) -> np.ndarray:
         """The objective of each policy of `angles` (as `play_around` gives them), averaged over the lags
-        (or scenarios)."""
+        (or scenarios), plus `smooth_weight` × the roughness of the same episodes (the last played)."""
         start = self.settle_by - SETTLE_MARGIN
-        return objective(angles, self.refs, start, hold_weight).mean(axis=1)
+        return (objective(angles, self.refs, start, hold_weight) + smooth_weight * self.roughness).mean(axis=1)
 
 
 def _tile(env: AnalyticVectorEnv, drawn: AnalyticVectorEnv) -> None:
@@ -378,7 +394,8 @@ def polish(
         while es.steps < config.es_generations:
             episodes.generation = es.steps  # a generation's draws, the same after a resume
             es.ask()
-            scores = episodes.score(episodes.play_around(es.w, es.factors, es.sigma), config.es_hold_weight)
+            angles = episodes.play_around(es.w, es.factors, es.sigma)
+            scores = episodes.score(angles, config.es_hold_weight, config.es_smooth_weight)
             es.tell(scores[:-1])
             model.num_timesteps += per_generation
             bar.update(1)
