@@ -53,6 +53,9 @@ from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS, MAX_HISTO
 from mjcyl.wrappers import check_ranges
 
 REWARD_SPAN = 0.5 * math.pi  # rad: with random targets, the rewards' angle term is in units of h2v's distance
+# measured: the bench pilot, trained on U(0, 1) x the noise, held the nominal upright 20.7 mrad off (torque
+# -0.057 mN m, just outside the 20 mrad band) with a perfect sensor, and within it with the lab's noise
+NOISE_FREE = 0.2  # with noise_mix, the share of episodes on a perfect sensor
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,8 @@ class AnalyticVectorEnv(VectorEnv):
     (`sensor_noise` = (σθ rad, σω rad/s)) and gives the reading of `latency` control steps ago (the
     first held until then), as the wrappers SensorNoise and Latency do; with `latency_mix`, each env's
     lag is drawn uniformly from 0…`latency` steps at its episode's start, and with `noise_mix` its
-    noise's σ from U(0, 1) × `sensor_noise`. Starts: `starts` (None: the task's start at rest), or with
+    noise's σ is 0 (a perfect sensor) in NOISE_FREE of the episodes and U(0, 1) × `sensor_noise` in the
+    others. Starts: `starts` (None: the task's start at rest), or with
     `targets` (an `mjcyl.lab.RandomTargets`) each episode's start and target drawn as that set's are
     (the observation's θ_ref is each env's; the rewards' angle term is then in units of REWARD_SPAN, a
     quarter turn, whatever the target's distance).
@@ -383,8 +387,9 @@ class AnalyticVectorEnv(VectorEnv):
             self.theta[explore], self.omega[explore] = s.sample(rng, explore.size, self.plant.take(explore).cylinder)
         if self.latency_mix:
             self.lag[index] = rng.integers(0, self.latency + 1, index.size)
-        if self.noise_mix:
-            self.noise[index, 0] = rng.uniform(0.0, 1.0, index.size)
+        if self.noise_mix:  # U(−NOISE_FREE / (1 − NOISE_FREE), 1) clipped at 0: that share reads a perfect sensor
+            low = -NOISE_FREE / (1.0 - NOISE_FREE)
+            self.noise[index, 0] = np.maximum(rng.uniform(low, 1.0, index.size), 0.0)
         self._sense(index, fill=True)
 
     def _sense(self, index: np.ndarray, fill: bool) -> None:

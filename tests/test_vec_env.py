@@ -13,7 +13,7 @@ from mjcyl import ENV_ID
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.lab import RandomTargets
 from mjcyl.tasks import TASKS
-from mjcyl.vec_env import AnalyticVecEnv, AnalyticVectorEnv, Starts
+from mjcyl.vec_env import NOISE_FREE, AnalyticVecEnv, AnalyticVectorEnv, Starts
 from mjcyl.vec_mujoco import MujocoVectorEnv
 
 
@@ -189,6 +189,22 @@ def test_sensor_noise_is_seeded_and_has_its_sigma_latency_shifts_by_k_steps():
         np.testing.assert_array_equal(mixed[:lag, i], np.broadcast_to(true[0, i].astype(np.float32), (lag, 2)))
         lags.append(lag)
     assert set(lags) == set(range(k + 1))  # every lag occurs among 64 envs
+
+
+def test_noise_mix_gives_a_share_of_episodes_a_perfect_sensor():
+    """With noise_mix, NOISE_FREE of the episodes read the true state exactly; the others read it with
+    noise of every size up to sensor_noise (by the readings against the true state, 20 steps of 4000 envs)."""
+    sigma = (2e-3, 0.05)
+    venv = AnalyticVectorEnv(4000, "v2v", sensor_noise=sigma, noise_mix=True)
+    obs, info = venv.reset(seed=0)
+    errors = [obs[:, 0] - info["theta"].astype(np.float32)]
+    for _ in range(20):
+        obs, _, _, _, info = venv.step(np.ones(4000, dtype=int))
+        errors.append(obs[:, 0] - info["theta"].astype(np.float32))
+    spread = np.std(errors, axis=0) / sigma[0]  # each env's σ over its 21 readings, in sensor_noise's
+    exact = np.all(np.array(errors) == 0.0, axis=0)
+    assert abs(exact.mean() - NOISE_FREE) < 0.025, exact.mean()
+    assert spread[~exact].min() < 0.1 and 0.8 < spread[~exact].max() < 1.6  # from nearly none to the full σ
 
 
 @pytest.mark.parametrize("actuation", ["torque", "field"])
