@@ -8,7 +8,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-OURS = ("su", "dp", "mpc", "tvlqr", "dqn", "sac", "td3", "ppo")
+OURS = ("su", "dp", "mpc", "tvlqr", "dqn", "sac", "td3", "ppo", "bench")
 
 
 def is_import_path(spec: str) -> bool:

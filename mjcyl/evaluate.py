@@ -9,7 +9,7 @@ import numpy as np
 from mjcyl.control.base import Controller, Design
 from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
 from mjcyl.control.factory import build, native_action_type, resolve
-from mjcyl.control.shipped import ALGORITHMS, policies_folder
+from mjcyl.control.shipped import TRAINED, policies_folder
 from mjcyl.controller_names import label
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.metrics import SETTLE_BAND
@@ -92,7 +92,7 @@ def evaluate(
         **_contact(traj),
         **traj.metrics(),
     }
-    if controller in ALGORITHMS:  # the file played, shipped or given (Estimated wraps the controller)
+    if controller in TRAINED:  # the file played, shipped or given (Estimated wraps the controller)
         from mjcyl.control.trained import ActorController, DQNController
 
         trained = getattr(policy_controller, "controller", policy_controller)

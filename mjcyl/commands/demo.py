@@ -12,13 +12,13 @@ DEMO_SLOW_MOTION = 0.25  # the demo's replay of the manoeuvre, as a fraction of 
 
 def run(args: argparse.Namespace) -> int:
     """The main job: a shipped policy (the DQN by default; DP where none is shipped) on a task, as a
-    video, a phase portrait and its metrics beside the other shipped policy's (the continuous one, or
-    the DQN), the paper's and the DP optimum's."""
+    video, a phase portrait and its metrics beside the other shipped policies' (the DQN, the task's
+    continuous one and the bench policy for any task), the paper's and the DP optimum's."""
     out = folder(args, args.out_dir)
     gl.check()  # before the work: no GL is a one-line error, not one after a minute
     from mjcyl import plots
     from mjcyl.control import shipped_policy
-    from mjcyl.control.shipped import shipped_continuous
+    from mjcyl.control.shipped import BENCH, policies_folder, shipped_continuous
     from mjcyl.evaluate import comparison, evaluate
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video
@@ -26,17 +26,22 @@ def run(args: argparse.Namespace) -> int:
     smooth = shipped_continuous(args.task)
     try:
         shipped_policy(args.task, None if args.controller == "dqn" else args.controller)
-        controller, label = args.controller, f"{args.controller.upper()} (shipped policy)"
+        controller = args.controller
+        label = "bench policy (any task)" if controller == BENCH else f"{controller.upper()} (shipped policy)"
     except FileNotFoundError:
         if args.controller != "dqn":
             raise
         controller, label = "dp", "DP (no DQN shipped)"
     result, traj = evaluate(controller, task=args.task, backend=args.backend)
     optimum = result if controller == "dp" else evaluate("dp", task=args.task, backend=args.backend)[0]
-    beside = []  # the other shipped policy: the smooth one next to the DQN, or the DQN next to it
-    other = smooth if controller in ("dqn", "dp") else "dqn"
-    if other is not None and other != controller and (other != "dqn" or controller != "dp"):
-        beside = [(f"{other.upper()} (shipped policy)", evaluate(other, task=args.task, backend=args.backend)[0])]
+    beside = []  # the other shipped policies: the DQN, the task's smooth one and the bench policy
+    for other in ("dqn", smooth, BENCH):
+        if other is None or other == controller or (other == "dqn" and controller == "dp"):
+            continue
+        if other == BENCH and not (policies_folder() / "bench.zip").is_file():
+            continue
+        name = "bench policy (any task)" if other == BENCH else f"{other.upper()} (shipped policy)"
+        beside.append((name, evaluate(other, task=args.task, backend=args.backend)[0]))
     video = render_video(
         traj, plant_of(result).cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION
     )
@@ -73,15 +78,15 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="the main job: the shipped DQN on h2v (MuJoCo) as demo.mp4, demo_phase.png and its metrics",
         description="Play the shipped DQN policy (the DP optimum where none is shipped; or --controller) for one "
         f"episode; write demo.mp4 (real time, then the manoeuvre at {DEMO_SLOW_MOTION:g} x) and demo_phase.png; "
-        "print its ISE, ITSE, settling time and torque variation beside the other shipped policy's (the "
-        "continuous-torque one, or the DQN), the DP optimum's and the paper's.",
+        "print its ISE, ITSE, settling time and torque variation beside the other shipped policies' (the DQN, "
+        "the task's continuous-torque one and the bench policy), the DP optimum's and the paper's.",
     )
     demo.add_argument(
         "--controller",
         default="dqn",
-        choices=["dqn", "sac", "td3", "ppo"],
-        help="the shipped policy to show: dqn (default; bang-bang) or the smooth continuous-torque one of that "
-        "algorithm (shipped for the algorithm that did best on the task)",
+        choices=["dqn", "sac", "td3", "ppo", "bench"],
+        help="the shipped policy to show: dqn (default; bang-bang), the smooth continuous-torque one of that "
+        "algorithm (shipped for the algorithm that did best on the task), or bench (one policy for any task)",
     )
     demo.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     demo.add_argument("--backend", default="mujoco", choices=["mujoco", "analytic"], help=PLAYING_BACKEND)

@@ -13,24 +13,29 @@ FORMATS = ("onnx", "numpy", "c")  # mjcyl.export's writers (here: parsing import
 def run(args: argparse.Namespace) -> int:
     from mjcyl import export
     from mjcyl.control.policy_file import TRUST_HINT, UnsafePolicyError, read_policy
-    from mjcyl.control.shipped import shipped_policy
+    from mjcyl.control.shipped import BENCH, shipped_policy
     from mjcyl.control.trained import policy_actions
     from mjcyl.lab import NOMINAL
     from mjcyl.tasks import TASKS
 
     if args.policy == "robust" and args.controller != "dqn":
         raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
+    algo = "td3" if args.controller == BENCH else args.controller  # the bench policy is a TD3 actor
     variant = "robust" if args.policy == "robust" else None if args.controller == "dqn" else args.controller
     path = shipped_policy(args.task, variant) if args.policy in (None, "robust") else args.policy
     try:
         model = read_policy(path)  # plain data only: there is no --trust-policy here
     except UnsafePolicyError as error:
         raise ValueError(f"{str(error).removesuffix('; ' + TRUST_HINT)}; export reads plain data only") from None
-    if model.spec.algo != args.controller:
-        raise ValueError(f"{str(path)!r} holds a {model.spec.algo.upper()} policy, not a {args.controller.upper()} one")
+    if model.spec.algo != algo:
+        raise ValueError(f"{str(path)!r} holds a {model.spec.algo.upper()} policy, not a {algo.upper()} one")
     net = export.network(model, NOMINAL.tau_max)
     out = folder(args, args.out)
-    stem = f"{args.task}-{args.controller}" + ("-robust" if args.policy == "robust" else "")
+    stem = (
+        BENCH
+        if args.controller == BENCH
+        else f"{args.task}-{args.controller}" + ("-robust" if args.policy == "robust" else "")
+    )
     task = TASKS[args.task]
     obs = export.check_states(net, task.theta0, task.theta_ref, NOMINAL.cylinder.speed_scale(NOMINAL.tau_max))
     reference = policy_actions(model, obs)
@@ -60,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add(sub: argparse._SubParsersAction) -> None:
-    from mjcyl.control.shipped import ALGORITHMS
+    from mjcyl.control.shipped import TRAINED
     from mjcyl.tasks import TASKS
 
     ex = sub.add_parser(
@@ -72,7 +77,12 @@ def add(sub: argparse._SubParsersAction) -> None:
         "(theta, omega, theta_ref) to the torque in N m. Each form is then played on 10 000 states of the task and "
         "compared with mjcyl's own playing of the policy (the C one compiled by the system's compiler).",
     )
-    ex.add_argument("--controller", required=True, choices=ALGORITHMS, help="the policy's algorithm")
+    ex.add_argument(
+        "--controller",
+        required=True,
+        choices=TRAINED,
+        help="the policy's algorithm, or bench (the shipped bench policy)",
+    )
     ex.add_argument(
         "--policy", metavar="ZIP", help="a policy .zip (default: the one shipped for the task); dqn: 'robust'"
     )

@@ -65,7 +65,9 @@ def controller_help(levels: bool) -> str:
     torques = "the three torques (or --levels)" if levels else "the three torques"
     return (
         "dqn: a trained DQN policy (the one shipped for the task, or --policy); sac, td3, ppo: a trained "
-        "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); su: the paper's "
+        "continuous-torque policy of that algorithm (the one shipped for the task, or --policy); bench: the one "
+        "shipped policy for any task, start and target (a TD3 actor on a history of readings; with --theta0, "
+        "--omega0, --theta-ref); su: the paper's "
         "swing-up + LQR (energy shaping, then a discrete LQR at the target); dp: the dynamic-programming optimum, "
         f"the least ISE any controller can reach with {torques}; solved once per cylinder and task, then cached; "
         "mpc: nonlinear MPC on the nominal model (CasADi and IPOPT: the ISE over 1.2 s, the torque and contact "
@@ -165,8 +167,8 @@ def add_episode_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         metavar="ZIP",
-        help="--controller dqn|sac|td3|ppo: a stable-baselines3 policy .zip of that algorithm (default: the "
-        "shipped one; dqn also 'robust', the shipped robust DQN), read as plain "
+        help="--controller dqn|sac|td3|ppo|bench: a stable-baselines3 policy .zip of that algorithm (bench: a "
+        "TD3 history policy; default: the shipped one; dqn also 'robust', the shipped robust DQN), read as plain "
         "data (weights and JSON): nothing in it runs",
     )
     parser.add_argument(

@@ -70,8 +70,8 @@ def add(sub: argparse._SubParsersAction) -> None:
     rb.add_argument(
         "--policy",
         metavar="ZIP",
-        help="--controller dqn|sac|td3|ppo: a policy .zip of that algorithm (default: the one shipped for the "
-        "task); dqn also 'robust', the shipped robust DQN",
+        help="--controller dqn|sac|td3|ppo|bench: a policy .zip of that algorithm (default: the one shipped for "
+        "the task; bench: the shipped bench policy); dqn also 'robust', the shipped robust DQN",
     )
     rb.add_argument("--task", default="h2v", choices=sorted(TASKS), help="default h2v")
     rb.add_argument("--backend", default="analytic", choices=["analytic", "mujoco"], help=STUDY_BACKEND)

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from mjcyl.control.base import Controller, Design, Quantized, Reading
 from mjcyl.control.dp import DPController, cached_solve
-from mjcyl.control.shipped import CONTINUOUS, shipped_policy
+from mjcyl.control.shipped import BENCH, CONTINUOUS, shipped_policy
 from mjcyl.control.swingup import SwingUpLQR
 from mjcyl.controller_names import OURS
 
@@ -33,7 +33,7 @@ NATIVE_ACTION_TYPE = {
     "mpc": "continuous",
     "tvlqr": "continuous",
     "dqn": "discrete",
-} | dict.fromkeys(CONTINUOUS, "continuous")
+} | dict.fromkeys((*CONTINUOUS, BENCH), "continuous")
 
 
 def make_controller(
@@ -47,7 +47,8 @@ def make_controller(
     """Our controller `name` for a design (mjcyl.control.base.Design, or an env, whose design it takes):
     its task's target, the nominal cylinder, torque limit and action type. A trained one ("dqn", "sac",
     "td3", "ppo") plays `policy`: a file, None for the one shipped for the task, "robust" for the
-    shipped robust DQN; a policy file is read as plain data unless `trust_policy` (then unpickled:
+    shipped robust DQN, "bench" for the shipped bench policy; "bench" is TD3 playing that (or `policy`,
+    another history policy). A policy file is read as plain data unless `trust_policy` (then unpickled:
     mjcyl.control.trained).
     The DP takes `levels` torques evenly spaced on [−τ_max, τ_max] (3: the env's discrete actions;
     more need action_type "continuous")."""
@@ -83,13 +84,15 @@ def make_controller(
     if name == "dp":
         solution = cached_solve(plant, task.theta0, task.theta_ref, progress=progress)
         return DPController(solution, plant)
+    if name == BENCH:  # the bench policy is a TD3 actor on a history (mjcyl.control.features.BenchInputs)
+        name, policy = "td3", BENCH if policy is None else policy
     if name in CONTINUOUS and plant.actuation != "torque":
         raise ValueError(f"controller {name!r} plays torques; with a field the continuous action is its angle")
     if policy == "robust" and name != "dqn":
         raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
     path: str | Path
-    if policy in (None, "robust"):  # the shipped one
-        path = shipped_policy(task.name, policy if name == "dqn" else name)
+    if policy in (None, "robust", BENCH):  # a shipped one
+        path = shipped_policy(task.name, policy if name == "dqn" or policy == BENCH else name)
     else:
         path = policy
     from mjcyl.control.trained import load_policy

@@ -166,7 +166,7 @@ def load_policy(
     # milliseconds when its threads wait for a core that other work holds.
     torch.set_num_threads(1)
     trained = controller.meta.get("task")
-    if trained is not None and trained != task:
+    if trained is not None and trained != task and not controller.history:  # a history policy reads the target
         warnings.warn(f"policy {str(path)!r} was trained for task {trained!r}, not {task!r}", stacklevel=2)
     return controller
 

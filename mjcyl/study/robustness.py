@@ -171,7 +171,7 @@ def designed(case: Case, action_type: str):
     worker and design (a TVLQR plans, a DP solves, a policy loads), and reset by each rollout."""
     from mjcyl.control import Design
     from mjcyl.control.factory import build, resolve
-    from mjcyl.control.shipped import ALGORITHMS
+    from mjcyl.control.shipped import TRAINED
 
     task = TASKS[case.task]
     task = task._replace(
@@ -181,7 +181,7 @@ def designed(case: Case, action_type: str):
     )
     what = (case.controller, case.policy, case.policy_sha256, case.source_sha256, task, action_type)
     if what not in _DESIGNED:
-        if case.controller in ALGORITHMS:  # a network: one thread, as the pool runs cases side by side
+        if case.controller in TRAINED:  # a network: one thread, as the pool runs cases side by side
             import torch
 
             torch.set_num_threads(1)
@@ -200,14 +200,14 @@ def designed_for(controller: str, task: str, policy: str | Path | None) -> dict[
         raise ValueError(f"unknown controller {controller!r}; valid: {list(OURS)}, or MODULE:FACTORY")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {sorted(TASKS)}")
-    from mjcyl.control.shipped import ALGORITHMS, CONTINUOUS, shipped_policy
+    from mjcyl.control.shipped import BENCH, CONTINUOUS, TRAINED, shipped_policy
 
-    if policy is not None and controller not in ALGORITHMS:
-        raise ValueError("--policy is for the trained controllers (dqn, sac, td3, ppo)")
+    if policy is not None and controller not in TRAINED:
+        raise ValueError(f"--policy is for the trained controllers ({', '.join(TRAINED)})")
     if policy == "robust" and controller != "dqn":
         raise ValueError("the shipped robust policies are DQNs: --policy robust goes with --controller dqn")
-    if policy == "robust" or (policy is None and controller in CONTINUOUS):
-        policy = shipped_policy(task, "robust" if policy else controller)
+    if policy in ("robust", BENCH) or (policy is None and controller in (*CONTINUOUS, BENCH)):
+        policy = shipped_policy(task, policy or controller)
     if policy is not None and not Path(policy).is_file():
         raise FileNotFoundError(f"policy file {str(policy)!r} not found")
     if is_import_path(controller):
