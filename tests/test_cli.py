@@ -9,14 +9,16 @@ from conftest import cli
 
 @pytest.mark.slow
 def test_demo_writes_the_video_and_phase_portrait_and_prints_the_comparison(tmp_path):
-    """On v2h, where a smooth policy is shipped beside the DQN: its row next to the DQN's; on the
-    analytic backend, for time. (CI runs the README's `mjcyl demo`, h2v on MuJoCo, on its own.)"""
+    """On v2h, where a smooth policy is shipped beside the DQN: its row and the bench policy's next to
+    the DQN's; on the analytic backend, for time. (CI runs the README's `mjcyl demo`, h2v on MuJoCo,
+    on its own.)"""
     from mjcyl.control.shipped import shipped_continuous
 
     out = cli("demo", "--task", "v2h", "--backend", "analytic", "--out-dir", str(tmp_path))
     assert out.returncode == 0, out.stderr
     smooth = f"{shipped_continuous('v2h').upper()} (shipped policy)"
-    for row in ("DQN (shipped policy)", smooth, "DP optimum (analytic)", "paper's RL (DQN)", "paper's SU (swing-up"):
+    rows = ("DQN (shipped policy)", smooth, "bench policy (any task)", "DP optimum (analytic)", "paper's RL (DQN)")
+    for row in (*rows, "paper's SU (swing-up"):
         assert row in out.stdout
     assert (tmp_path / "demo.mp4").stat().st_size > 10_000
     assert (tmp_path / "demo_phase.png").stat().st_size > 10_000
