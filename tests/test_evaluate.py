@@ -76,7 +76,7 @@ def test_dqn_policy_runs_on_its_task_and_warns_on_another(h2h_policy):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--controller", "pid"], "give one of su, dp, mpc, tvlqr, dqn, sac, td3, ppo, or MODULE:FACTORY"),
+        (["--controller", "pid"], "give one of su, dp, mpc, tvlqr, dqn, sac, td3, ppo, bench, or MODULE:FACTORY"),
         (["--controller", "dqn", "--policy", "/no/such.zip"], "not found"),
         (["--controller", "dp", "--action-type", "continuous"], "three discrete actions"),
         (["--controller", "su", "--mass", "-1"], "must be a finite number > 0"),

@@ -170,7 +170,8 @@ def test_the_cli_says_in_one_line_what_is_wrong_with_a_factory_and_exits_1_when_
         out = cli("evaluate", "--controller", spec, "--task", "h2v")
         assert out.returncode == 2 and words in out.stderr, out.stderr
     out = cli("evaluate", "--controller", "sux", "--task", "h2v")
-    assert out.returncode == 2 and "give one of su, dp, mpc, tvlqr, dqn, sac, td3, ppo, or MODULE:FACTORY" in out.stderr
+    ours = "su, dp, mpc, tvlqr, dqn, sac, td3, ppo, bench"
+    assert out.returncode == 2 and f"give one of {ours}, or MODULE:FACTORY" in out.stderr
     out = cli("evaluate", "--controller", f"{bad}:make", "--task", "h2v", "--backend", "analytic")
     assert out.returncode == 1, out.stderr
     assert "the controller failed at step 30 (t = 0.30 s): raised RuntimeError: lost the plot" in out.stdout
