@@ -71,7 +71,6 @@ def figures(found: dict, tasks, backend: str, docs: Path) -> list[Path]:
                 line = ax.plot(x, y, color=STYLE[label], lw=1.2, label=label)[0]
                 ax.scatter(x[ok], y[ok], color=line.get_color(), s=18, zorder=3)
                 ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors=line.get_color(), s=30, zorder=3)
-                line.set_label(label)
                 ax.annotate(
                     f"{label}: {wins}/{len(rows)}", (0.02, 0.97 - 0.07 * list(CONTROLLERS).index(label)),
                     xycoords="axes fraction", va="top", fontsize=7, color=line.get_color(),

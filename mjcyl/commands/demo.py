@@ -18,7 +18,7 @@ def run(args: argparse.Namespace) -> int:
     gl.check()  # before the work: no GL is a one-line error, not one after a minute
     from mjcyl import plots
     from mjcyl.control import shipped_policy
-    from mjcyl.control.shipped import BENCH, policies_folder, shipped_continuous
+    from mjcyl.control.shipped import BENCH, shipped_continuous
     from mjcyl.evaluate import comparison, evaluate
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video
@@ -37,8 +37,6 @@ def run(args: argparse.Namespace) -> int:
     beside = []  # the other shipped policies: the DQN, the task's smooth one and the bench policy
     for other in ("dqn", smooth, BENCH):
         if other is None or other == controller or (other == "dqn" and controller == "dp"):
-            continue
-        if other == BENCH and not (policies_folder() / "bench.zip").is_file():
             continue
         name = "bench policy (any task)" if other == BENCH else f"{other.upper()} (shipped policy)"
         beside.append((name, evaluate(other, task=args.task, backend=args.backend)[0]))
