@@ -3,6 +3,7 @@ best-model selection, the algorithm recorded and read back, resume, and the CLI'
 
 import csv
 import json
+import sys
 import zipfile
 
 import numpy as np
@@ -158,8 +159,10 @@ def test_td3_latency_trains_on_episodes_zero_or_one_step_late(tmp_path):
 @pytest.mark.slow
 def test_a_history_policy_trains_on_random_targets_and_is_read_back_with_its_history(tmp_path):
     """TD3 on BenchInputs (8 readings), each episode a drawn cylinder, start and target, 0-4 steps late
-    and 0-1 x the lab's noise: it trains, evaluates on held-out cylinders from the task's start, and its
-    best.zip plays through the safe reader with its history, as SB3's own load plays it."""
+    and 0-1 x the lab's noise: it trains, evaluates on held-out cylinders from the task's start, hands
+    over to ES when its budget is spent (no evaluation holds every cylinder: the bench's case; a kill
+    there resumes into ES), and its best.zip plays through the safe reader with its history, as SB3's
+    own load plays it."""
     from mjcyl.lab import BENCH_RANGES, LAB
 
     config = tiny("td3").replace(
@@ -173,9 +176,23 @@ def test_a_history_policy_trains_on_random_targets_and_is_read_back_with_its_his
         latency=4,
         latency_mix=True,
         eval_cylinders=2,
-    )
-    summary = train("h2v", config=config, timesteps=1000, out=tmp_path, progress=False)
-    assert summary["timesteps"] >= 1000 and len(rows(tmp_path / "eval.csv")) == 1
+        es_directions=2, es_generations=2, es_eval_every=2, es_scenarios=3, es_horizon=0.2,
+    )  # fmt: skip
+    train_module = sys.modules["mjcyl.training.train"]  # the package's `train` is the function
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # at the handover: the last checkpoint is TD3's, at the budget
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(train_module, "polish", killed)
+        with pytest.raises(KeyboardInterrupt):
+            train("h2v", config=config, timesteps=1000, out=tmp_path, progress=False)
+    summary = train("h2v", config=config, timesteps=1000, out=tmp_path, resume=True, progress=False)
+    evals = rows(tmp_path / "eval.csv")
+    assert len(evals) == 2 and not float(evals[0]["beats_paper"])  # TD3's one; then ES's, after its 2 generations
+    per_generation = (2 * 2 + 1) * 3 * 60  # (2N + 1) policies on 3 draws, 0.2 x 3 s of steps
+    assert summary["stopped"] == "ES's 2 generations were run"
+    assert summary["timesteps"] == int(evals[0]["timesteps"]) + 2 * per_generation == int(evals[1]["timesteps"])
     env = EllipticCylinderEnv(task="h2v", backend="analytic", action_type="continuous", episode_steps=200)
     controller = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2, env.tau_max)
     trusted = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2, env.tau_max, trust=True)

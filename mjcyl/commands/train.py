@@ -19,7 +19,7 @@ CONFIG_BUDGETS = {
     "td3-latency": 1_000_000,
     "td3-swing": 1_000_000,
     "td3-es": 1_000_000,
-    "bench": 5_000_000,
+    "bench": 800_000,
     "ppo": 1_000_000,
 }
 
@@ -82,9 +82,11 @@ def add(sub: argparse._SubParsersAction) -> None:
         "five torques (out of h2v's and h2h's push-and-rock optimum); td3-es: td3-swing, then evolution "
         "strategies on its actor once it swings up (h2v's and h2h's smooth policies); bench (experimental): "
         "td3-swing on a history of angle readings and torques, each episode a random cylinder of the bench's ranges, "
-        "sensor (0-2 x the lab's noise, 0-4 steps late), start and target (issue 31). Budgets (default --timesteps), "
-        f"in env steps: {budgets}; a ceiling, not a length: every config but paper stops once it has beaten the "
-        "paper's DQN and its ISE stops improving (td3-es's ES phase: at most 450 generations after it)",
+        "sensor (0-2 x the lab's noise, 0-4 steps late), start and target (issue 31), then 200 generations of "
+        "evolution strategies with the torque's steps weighed (as the shipped bench policy was polished). "
+        f"Budgets (default --timesteps), in env steps: {budgets}; a ceiling, not a length: every config but paper "
+        "stops once it has beaten the paper's DQN and its ISE stops improving (td3-es's ES phase: at most 450 "
+        "generations after it; bench's ES starts when its budget is spent)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument(

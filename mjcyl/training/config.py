@@ -86,6 +86,7 @@ class TrainConfig:
     # TD3's second phase (mjcyl.training.es): evolution strategies on the actor, starting from best.zip
     es_directions: int = 0  # antithetic pairs of perturbations per generation; 0: no ES phase
     es_after: int = 0  # env steps TD3 trains on after its first evaluation that settles by the paper's time
+    # (a config that draws its episodes: or when `timesteps` are spent)
     es_sigma: float = 0.003  # the perturbations' σ, in the weights' own units
     es_learning_rate: float = 3e-3  # Adam's step on the search gradient
     es_horizon: float = 2.0  # ES's episodes (from the task's start at rest) last this many paper's settling times
@@ -328,7 +329,14 @@ BENCH = TD3_SWING.replace(
     eval_cylinders=16,  # as robust's: best.zip on 16 held-out cylinders with the sensor, and random targets
     # measured (scripts/bench_train.py --profile bench): each evaluation (16 episodes of 2048 steps) costs ~10 s,
     eval_freq=25_000,  # at fast's 5,000 the evaluations took 55 % of the training's time
-    timesteps=5_000_000,  # chosen: the issue's 2 h on 2 cores at TD3's ~700 env steps/s
+    timesteps=800_000,  # measured: the pilot's TD3 phase, its best.zip at 771 k (then ES: 37 min for the 200 below)
+    # ES on the drawn episodes with the torque's steps weighed (scripts/bench_polish.py's, which made the
+    # shipped policy from the pilot): measured on 128 held-out draws, success 69.5 -> 87.5 %, std(Δτ)/τ_max
+    es_directions=8,  # 0.214 -> 0.113; chosen: 17 policies a generation on 16 draws, for time
+    es_horizon=1.5,  # chosen: 4.5 s, the 3 s of the lab set's success and as long again of the hold
+    es_smooth_weight=20.0,  # measured: 5 reached 75.8 % and 0.187 at 20 generations, 20 82.0 % and 0.166
+    es_generations=200,  # measured: the held-out figures still fell at 200, by ~0.01 of std(Δτ) a 50
+    es_eval_every=10,  # chosen: an evaluation (16 held-out episodes of 2048 steps, ~10 s) every ~2 min of ES
 )
 
 PPO = FAST.replace(

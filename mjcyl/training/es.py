@@ -357,9 +357,11 @@ def polish(
     best_path: Path,
     progress: bool,
     resumed: dict | None = None,
+    learned: bool = True,
 ) -> None:
     """ES's phase of a run (module doc): from the actor in `best_path` (or, `resumed`, the state of the
-    run's checkpoint inside it, as read_checkpoint gives it), `config.es_generations` generations at
+    run's checkpoint inside it, as read_checkpoint gives it; `learned`: TD3's learn() ran in this process
+    and set up the callbacks), `config.es_generations` generations at
     most, with an evaluation every `es_eval_every` (the run's `evaluation`: best.zip, eval.csv and the
     stopping rule, which starts its patience afresh) and a checkpoint (no replay buffer) after each.
     `model.num_timesteps` counts ES's env steps too. The model's actor ends as ES's mean."""
@@ -376,11 +378,12 @@ def polish(
     )
     if resumed is None:
         evaluation.rule.stopped, evaluation.rule.stale = None, 0  # patience afresh
-    else:  # a resumed run goes straight here: the callbacks and the logger learn() would have set up
+    if not learned:  # a resumed run goes straight here: the callbacks and the logger learn() would have set up
         tb = getattr(model, "tensorboard_log", None)
         model.set_logger(configure(str(Path(tb) / "es") if tb else None, ["tensorboard"] if tb else []))
         for callback in (evaluation, keeper):
             callback.init_callback(model)
+    if resumed is not None:
         with np.load(io.BytesIO(resumed["files"]["es.npz"]), allow_pickle=False) as arrays:  # the bytes signed
             es.restore(resumed["es"], dict(arrays))
     keeper.parts["es"] = es

@@ -275,7 +275,7 @@ def train(
         )
         raise FileExistsError(f"{str(out)!r} already holds a run; {how}, or give another --out")
     if checkpoint is not None:
-        _check_resumable(checkpoint, asked, out, timesteps)
+        _check_resumable(checkpoint, asked, out, timesteps, es_next=bool(config.es_directions and config.draws))
     out.mkdir(parents=True, exist_ok=True)
 
     torch.set_num_threads(1)  # small networks: one thread is fastest here, and results do not depend on cores
@@ -345,8 +345,9 @@ def train(
 
     start = time.perf_counter()
     in_es = checkpoint is not None and "es" in checkpoint
+    learning = not in_es and model.num_timesteps < timesteps  # else a resume at TD3's budget: ES is next
     try:
-        if not in_es:
+        if learning:
             model.learn(
                 total_timesteps=timesteps - model.num_timesteps if checkpoint else timesteps,
                 callback=CallbackList([*callbacks.values(), keeper]),
@@ -359,11 +360,16 @@ def train(
     if config.es_directions:
         if evaluation is None:  # select "reward" runs no evaluations
             raise ValueError("es_directions needs select 'metrics': ES keeps best.zip by the evaluations")
-        if in_es or evaluation.swung_up is not None:
+        # ES takes over at the handover; a config that draws its episodes also when TD3's budget is spent
+        # (its evaluations ask every held-out cylinder held at its drawn sensor: the bench's never were)
+        spent = config.draws and model.num_timesteps >= timesteps
+        if in_es or evaluation.swung_up is not None or spent:
             how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
             log.say(f"evolution strategies on the actor {how}")
             resumed = checkpoint if in_es else None
-            polish(model, config, spec, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed)
+            polish(
+                model, config, spec, plant, seed, evaluation, keeper, log, out / "best.zip", progress, resumed, learning
+            )
     seconds = time.perf_counter() - start
     save_atomic(model, out / "final.zip")
     keeper.save()
@@ -406,9 +412,10 @@ def train(
     return summary
 
 
-def _check_resumable(checkpoint: dict, asked: dict, out: Path, timesteps: int) -> None:
+def _check_resumable(checkpoint: dict, asked: dict, out: Path, timesteps: int, es_next: bool = False) -> None:
     """Refuse a checkpoint of another run: other settings than those asked, or another run's id than
-    config.json's (a checkpoint copied between run folders)."""
+    config.json's (a checkpoint copied between run folders). `es_next`: ES follows TD3's budget, so a
+    checkpoint at the budget resumes into ES."""
     claimed = checkpoint["run"]
     differ = sorted(key for key in asked if json.dumps(claimed.get(key)) != json.dumps(asked[key]))
     if differ:
@@ -423,7 +430,7 @@ def _check_resumable(checkpoint: dict, asked: dict, out: Path, timesteps: int) -
             f"{claimed.get('id')!r} is not the one in config.json): it was copied from another run folder; "
             "resume it there, or start a new run"
         )
-    if timesteps <= checkpoint["timesteps"] and "es" not in checkpoint:  # ES's phase runs by generations
+    if timesteps <= checkpoint["timesteps"] and "es" not in checkpoint and not es_next:  # ES's runs by generations
         raise ValueError(f"--resume: the run already has {checkpoint['timesteps']} steps; ask for more --timesteps")
 
 
