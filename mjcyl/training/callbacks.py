@@ -341,9 +341,8 @@ class Evaluation(BaseCallback):
         if new_best:
             save_atomic(self.model, self.best_path)
         if self.rule.criterion is not None and not beaten_before:
-            holding = f", holding within {1e3 * self.hold_band:g} mrad," if self.hold_band else ""
             self.log.say(
-                f"beat the paper's DQN{holding} after {self.num_timesteps:,} env steps, {where['wall_s']:.0f} s: "
+                f"{self.met()} after {self.num_timesteps:,} env steps, {where['wall_s']:.0f} s: "
                 f"ISE {m['ise']:.4f}, settling {m['settling_time']:.2f} s; training on while the ISE improves"
             )
         new = not self.path.is_file()
@@ -356,6 +355,10 @@ class Evaluation(BaseCallback):
         if self.handover and self.swung_up is None and settled is not None and settled <= self.handover[0]:
             self.swung_up = self.num_timesteps
         return m
+
+    def met(self) -> str:
+        """What meeting the criterion is called in the run's log."""
+        return "beat the paper's DQN" + (f", holding within {1e3 * self.hold_band:g} mrad," if self.hold_band else "")
 
     def unmet(self) -> str | None:
         """The run's last word on its criterion: a line saying what best.zip lacks, or None if it meets it."""
@@ -440,6 +443,9 @@ class SensorEvaluation(Evaluation):
             "torque_variation": float(np.mean([m["torque_variation"] for m in each])),
             "beats_paper": bool(held and max(settling) <= 3.0),
         }
+
+    def met(self) -> str:
+        return f"held every one of the {self.env_kwargs['num_envs']} evaluation cylinders by 3 s"
 
     def lacks(self, best: dict) -> str:
         worst = "never" if best["settling_time"] is None else f"at {best['settling_time']:.2f} s"
