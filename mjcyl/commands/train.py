@@ -86,7 +86,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "evolution strategies with the torque's steps weighed (as the shipped bench policy was polished). "
         f"Budgets (default --timesteps), in env steps: {budgets}; a ceiling, not a length: every config but paper "
         "stops once it has beaten the paper's DQN and its ISE stops improving (td3-es's ES phase: at most 450 "
-        "generations after it; bench's ES starts when its budget is spent)",
+        "generations after it; bench's ES starts then, or when its budget is spent)",
     )
     tr.add_argument("--seed", type=int, default=0, help="default 0")
     tr.add_argument(
