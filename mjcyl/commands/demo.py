@@ -23,11 +23,13 @@ def run(args: argparse.Namespace) -> int:
     from mjcyl.paper import PAPER_RL, PAPER_SU
     from mjcyl.render import render_video
 
+    def shown(name: str) -> str:  # a shipped policy's row
+        return "bench policy (any task)" if name == BENCH else f"{name.upper()} (shipped policy)"
+
     smooth = shipped_continuous(args.task)
     try:
         shipped_policy(args.task, None if args.controller == "dqn" else args.controller)
-        controller = args.controller
-        label = "bench policy (any task)" if controller == BENCH else f"{controller.upper()} (shipped policy)"
+        controller, label = args.controller, shown(args.controller)
     except FileNotFoundError:
         if args.controller != "dqn":
             raise
@@ -38,8 +40,7 @@ def run(args: argparse.Namespace) -> int:
     for other in ("dqn", smooth, BENCH):
         if other is None or other == controller or (other == "dqn" and controller == "dp"):
             continue
-        name = "bench policy (any task)" if other == BENCH else f"{other.upper()} (shipped policy)"
-        beside.append((name, evaluate(other, task=args.task, backend=args.backend)[0]))
+        beside.append((shown(other), evaluate(other, task=args.task, backend=args.backend)[0]))
     video = render_video(
         traj, plant_of(result).cylinder, result["tau_max"], out / "demo.mp4", slow_motion=DEMO_SLOW_MOTION
     )

@@ -130,6 +130,12 @@ class TrainConfig:
         """Whether each training episode draws its cylinder, sensor noise or start and target."""
         return bool(self.ranges or any(self.sensor_noise) or self.targets)
 
+    @property
+    def es_at_budget(self) -> bool:
+        """Whether ES also takes over when TD3's budget is spent: a config that draws its episodes, whose
+        evaluations ask every held-out cylinder held at its drawn sensor (the bench pilot's never were)."""
+        return bool(self.es_directions and self.draws)
+
     def env_kwargs(self) -> dict:
         """AnalyticVectorEnv's randomization, sensor and observation arguments for this config."""
         return {

@@ -275,7 +275,7 @@ def train(
         )
         raise FileExistsError(f"{str(out)!r} already holds a run; {how}, or give another --out")
     if checkpoint is not None:
-        _check_resumable(checkpoint, asked, out, timesteps, es_next=bool(config.es_directions and config.draws))
+        _check_resumable(checkpoint, asked, out, timesteps, es_next=config.es_at_budget)
     out.mkdir(parents=True, exist_ok=True)
 
     torch.set_num_threads(1)  # small networks: one thread is fastest here, and results do not depend on cores
@@ -360,10 +360,8 @@ def train(
     if config.es_directions:
         if evaluation is None:  # select "reward" runs no evaluations
             raise ValueError("es_directions needs select 'metrics': ES keeps best.zip by the evaluations")
-        # ES takes over at the handover; a config that draws its episodes also when TD3's budget is spent
-        # (its evaluations ask every held-out cylinder held at its drawn sensor: the bench's never were)
-        spent = config.draws and model.num_timesteps >= timesteps
-        if in_es or evaluation.swung_up is not None or spent:
+        spent = config.es_at_budget and model.num_timesteps >= timesteps
+        if in_es or evaluation.swung_up is not None or spent:  # ES takes over at the handover, or then
             how = "goes on" if in_es else f"starts from best.zip after {model.num_timesteps:,} env steps"
             log.say(f"evolution strategies on the actor {how}")
             resumed = checkpoint if in_es else None
