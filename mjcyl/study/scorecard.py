@@ -132,6 +132,26 @@ def task_cases(controller: str, task: str, backend: str, protocol: Protocol, **c
     }
 
 
+def protocol_cases(
+    controller: str, backend: str, tasks: tuple[str, ...], policy: str | Path | None, protocol: Protocol
+) -> tuple[str, dict[str, str | bool | None], dict[str, dict[str, list]]]:
+    """The controller's name as its cases hold it (anyone's by its absolute path), the policy it plays
+    on each task, and each task's cases by part (task_cases)."""
+    if backend not in ("analytic", "mujoco"):
+        raise ValueError(f"unknown backend {backend!r}; valid: ['analytic', 'mujoco']")
+    if not tasks or len(set(tasks)) != len(tasks):
+        raise ValueError(f"give each task once, got {list(tasks)}")
+    if policy not in (None, "robust") and len(tasks) > 1:
+        raise ValueError("a policy file is one task's: give it with one --tasks T")
+    name, policies, per_task = controller, {}, {}
+    for task in tasks:
+        common = designed_for(controller, task, policy)
+        name = str(common.pop("controller"))
+        policies[task] = common["policy"]
+        per_task[task] = task_cases(name, task, backend, protocol, **common)
+    return name, policies, per_task
+
+
 def combined(parts: dict[str, float]) -> float:
     """The combined score: Σ WEIGHTS[part] × part, every part in [0, 1]."""
     if sorted(parts) != sorted(PARTS):
@@ -160,19 +180,8 @@ def score(
     from mjcyl.study.executors import run_cells
     from mjcyl.study.robustness import run_case
 
-    if backend not in ("analytic", "mujoco"):
-        raise ValueError(f"unknown backend {backend!r}; valid: ['analytic', 'mujoco']")
-    if not tasks or len(set(tasks)) != len(tasks):
-        raise ValueError(f"give each task once, got {list(tasks)}")
-    if policy not in (None, "robust") and len(tasks) > 1:
-        raise ValueError("a policy file is one task's: give it with one --tasks T")
-    per_task, name, policies = {}, controller, {}
-    for task in tasks:
-        common = designed_for(controller, task, policy)
-        name = str(common.pop("controller"))
-        policies[task] = common["policy"]
-        per_task[task] = task_cases(name, task, backend, protocol, **common)
-    played = [case for cases in per_task.values() for case in _cases(cases)]
+    name, policies, per_task = protocol_cases(controller, backend, tasks, policy, protocol)
+    played = [case for cases in per_task.values() for case in play_order(cases)]
     oracles = [case.oracle() for case in played]
     everything = list({c.key: c for c in [*played, *oracles]}.values())
     if progress:
@@ -220,7 +229,8 @@ def score(
     }
 
 
-def _cases(cases: dict[str, list]) -> list[Case]:
+def play_order(cases: dict[str, list]) -> list[Case]:
+    """A task's cases (task_cases) in one list, part by part."""
     return [*cases["nominal"], *(c for *_, c in cases["axes"]), *cases["pulses"], *cases["lab"], *cases["resets"]]
 
 
@@ -231,7 +241,7 @@ def task_scorecard(cases: dict[str, list], results: dict[str, dict]) -> dict:
         r, oracle = results[case.key], results[case.oracle().key]
         return {"success": r["success"], "ise_ratio": r["ise"] / oracle["ise"], "failed": r.get("failed")}
 
-    rows = {case.key: row(case) for case in _cases(cases)}  # each case scored once
+    rows = {case.key: row(case) for case in play_order(cases)}  # each case scored once
     nominal_case = cases["nominal"][0]
     nominal, ratio = results[nominal_case.key], rows[nominal_case.key]["ise_ratio"]
     metrics = nominal.get("metrics") or {}
