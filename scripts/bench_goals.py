@@ -55,36 +55,45 @@ def measure(args: argparse.Namespace) -> dict:
                 targets=args.targets if i == 0 else 0,  # the triples carry their own starts and targets
                 **common,
             )
-            fresh = robustness(
-                args.controller,
-                task,
-                backend,
-                args.out,
-                policy=args.policy,
-                lab=FRESH_LAB,
-                lab_size=args.lab_size,
-                sweeps={},
-                **common,
-            )
-            dqn = robustness(
-                "dqn", task, backend, args.out, policy="robust", lab=LAB, lab_size=args.lab_size, sweeps={}, **common
-            )
             dp21 = evaluate("dp", task=task, backend=backend, levels=21, progress=False)[0]["ise"]
             nominal = next(r for r in lab["sweeps"] if r["axis"] == "latency" and r["value"] == 0)
             held = {
                 axis: [r["value"] for r in lab["sweeps"] if r["axis"] == axis and not r["success"]]
                 for axis in LATENCIES
             }
-            variation = [c["torque_variation"] for c in lab["lab_set"]["cases"]]
-            dqn_variation = [c["torque_variation"] for c in dqn["lab_set"]["cases"]]
-            rows["tasks"][f"{task} {backend}"] = {
-                "lab": _set(lab["lab_set"]),
-                "fresh": _set(fresh["lab_set"]),
-                "variation_share": float(np.median(np.array(variation) / np.array(dqn_variation))),
-                "step_std": lab["lab_set"]["torque_step_std_median"],
-                "latency_fails": held,
-                "nominal_dp21": nominal["ise"] / dp21,
-            }
+            row = {"lab": None, "fresh": None, "variation_share": None, "step_std": None}  # --lab-size 0
+            if args.lab_size:
+                fresh = robustness(
+                    args.controller,
+                    task,
+                    backend,
+                    args.out,
+                    policy=args.policy,
+                    lab=FRESH_LAB,
+                    lab_size=args.lab_size,
+                    sweeps={},
+                    **common,
+                )
+                dqn = robustness(
+                    "dqn",
+                    task,
+                    backend,
+                    args.out,
+                    policy="robust",
+                    lab=LAB,
+                    lab_size=args.lab_size,
+                    sweeps={},
+                    **common,
+                )
+                variation = [c["torque_variation"] for c in lab["lab_set"]["cases"]]
+                dqn_variation = [c["torque_variation"] for c in dqn["lab_set"]["cases"]]
+                row = {
+                    "lab": _set(lab["lab_set"]),
+                    "fresh": _set(fresh["lab_set"]),
+                    "variation_share": float(np.median(np.array(variation) / np.array(dqn_variation))),
+                    "step_std": lab["lab_set"]["torque_step_std_median"],
+                }
+            rows["tasks"][f"{task} {backend}"] = {**row, "latency_fails": held, "nominal_dp21": nominal["ise"] / dp21}
             if "targets" in lab:
                 t = lab["targets"]
                 rows["targets"][backend] = {**_set(t), "broke": t["broke"], "oracle_broke": t["oracle_broke"]}
@@ -106,9 +115,14 @@ def table(rows: dict) -> str:
     def mark(ok: bool) -> str:
         return "" if ok else " ✗"
 
-    def lab(s: dict) -> str:
+    def lab(s: dict | None) -> str:
+        if s is None:  # not measured (--lab-size 0)
+            return "–"
         ok = s["success"] >= LAB_SUCCESS and s["median"] <= LAB_MEDIAN and s["p90"] <= LAB_P90
         return f"{s['success']:.0%} · {s['median']:.2f} · {s['p90']:.2f}{mark(ok)}"
+
+    def at_most(value: float | None, goal: float, fmt: str) -> str:
+        return "–" if value is None else f"{value:{fmt}}{mark(value <= goal)}"
 
     lines = [
         "| task, backend | lab set: success · ISE/oracle median · p90 | fresh draw | torque variation / robust "
@@ -119,9 +133,9 @@ def table(rows: dict) -> str:
         lat = any(r["latency_fails"].values())
         fails = " · ".join(", ".join(map(str, v)) or "–" for v in r["latency_fails"].values())
         lines.append(
-            f"| {name} | {lab(r['lab'])} | {lab(r['fresh'])} | {r['variation_share']:.2f}"
-            f"{mark(r['variation_share'] <= VARIATION_SHARE)} | {r['step_std']:.3f}{mark(r['step_std'] <= STEP_STD)} "
-            f"| {fails}{mark(not lat)} | {r['nominal_dp21']:.3f}{mark(r['nominal_dp21'] <= NOMINAL_DP21)} |"
+            f"| {name} | {lab(r['lab'])} | {lab(r['fresh'])} | {at_most(r['variation_share'], VARIATION_SHARE, '.2f')} "
+            f"| {at_most(r['step_std'], STEP_STD, '.3f')} | {fails}{mark(not lat)} "
+            f"| {at_most(r['nominal_dp21'], NOMINAL_DP21, '.3f')} |"
         )
     for backend, t in rows["targets"].items():
         ok = t["success"] >= TARGET_SUCCESS and t["median"] <= TARGET_MEDIAN and (backend != "mujoco" or not t["broke"])
