@@ -7,7 +7,8 @@ at most 10 min on 2 cores) and what it costs cold, for each controller of the le
 
 A whole scorecard is 1,424 distinct episodes and 888 oracles a backend, hours for the slowest controllers, so
 this plays a seeded sample in this one process, each case timed in CPU seconds (what a worker of
-`mjcyl score` spends on it, whatever else the machine runs): per task, the nominal episode twice (the
+`mjcyl score` spends on it; yet on a shared machine even CPU seconds move: three runs here gave
+the same row 0.5-2 x apart, so read a row within about a factor of 2): per task, the nominal episode twice (the
 first also designs the controller: a DP solves, a TVLQR plans, a policy loads; each worker does that
 once per task), and `--per-part` cases of each of the other parts (the sweeps, the torque pulses, the
 lab set, the random starts, whose every case is a design of its own). A part's mean times its count
@@ -67,8 +68,10 @@ def measure_row(row: str, backend: str, tasks: tuple[str, ...], per_part: int, r
     designs, episodes, counts = [], {}, {}
     for task, cases in per_task.items():
         (nominal,) = cases["nominal"]
-        first, again = cpu_seconds(nominal), cpu_seconds(nominal)
-        slow = again > SLOW_EPISODE  # its episode, not its design, is the cost: each case charged as one
+        first = cpu_seconds(nominal)
+        # its episode, not its design, is the cost: each case charged as one (a design takes 20 s at most)
+        again = first if first > 3 * SLOW_EPISODE else cpu_seconds(nominal)
+        slow = again > SLOW_EPISODE
         designs.append(max(0.0, first - again))
         episodes.setdefault("nominal", []).append(again)
         counts["nominal"] = counts.get("nominal", 0) + 1
