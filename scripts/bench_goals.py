@@ -41,20 +41,27 @@ def measure(args: argparse.Namespace) -> dict:
 
     common = {"executor": "local", "workers": args.workers, "progress": True}
     rows: dict = {"controller": args.controller, "policy": args.policy, "tasks": {}, "targets": {}}
+
+    def play(controller: str, policy: str | None, task: str, backend: str, lab_set, sweeps: dict, targets: int = 0):
+        """mjcyl robustness on the task and backend: the lab set's first --lab-size, and `sweeps`."""
+        return robustness(
+            controller,
+            task,
+            backend,
+            args.out,
+            policy=policy,
+            lab=lab_set,
+            lab_size=args.lab_size,
+            sweeps=sweeps,
+            targets=targets,
+            **common,
+        )
+
     for backend in args.backends:
         for i, task in enumerate(args.tasks):
-            lab = robustness(
-                args.controller,
-                task,
-                backend,
-                args.out,
-                policy=args.policy,
-                lab=LAB,
-                lab_size=args.lab_size,
-                sweeps=LATENCIES,
-                targets=args.targets if i == 0 else 0,  # the triples carry their own starts and targets
-                **common,
-            )
+            # the random triples carry their own starts and targets: played once, with the first task
+            targets = args.targets if i == 0 else 0
+            lab = play(args.controller, args.policy, task, backend, LAB, LATENCIES, targets)
             dp21 = evaluate("dp", task=task, backend=backend, levels=21, progress=False)[0]["ise"]
             nominal = next(r for r in lab["sweeps"] if r["axis"] == "latency" and r["value"] == 0)
             held = {
@@ -63,28 +70,8 @@ def measure(args: argparse.Namespace) -> dict:
             }
             row = {"lab": None, "fresh": None, "variation_share": None, "step_std": None}  # --lab-size 0
             if args.lab_size:
-                fresh = robustness(
-                    args.controller,
-                    task,
-                    backend,
-                    args.out,
-                    policy=args.policy,
-                    lab=FRESH_LAB,
-                    lab_size=args.lab_size,
-                    sweeps={},
-                    **common,
-                )
-                dqn = robustness(
-                    "dqn",
-                    task,
-                    backend,
-                    args.out,
-                    policy="robust",
-                    lab=LAB,
-                    lab_size=args.lab_size,
-                    sweeps={},
-                    **common,
-                )
+                fresh = play(args.controller, args.policy, task, backend, FRESH_LAB, {})
+                dqn = play("dqn", "robust", task, backend, LAB, {})
                 variation = [c["torque_variation"] for c in lab["lab_set"]["cases"]]
                 dqn_variation = [c["torque_variation"] for c in dqn["lab_set"]["cases"]]
                 row = {

@@ -5,19 +5,20 @@ at most 10 min on 2 cores) and what it costs cold, for each controller of the le
                                  [--per-part 3] [--oracles 8] [--tasks v2v h2v h2h v2h] [--workers 2]
                                  [--write docs/leaderboard/cost.md]
 
-A whole scorecard is 1,424 distinct episodes and 888 oracles a backend, hours for the slowest controllers, so
-this plays a seeded sample in this one process, each case timed in CPU seconds (what a worker of
-`mjcyl score` spends on it; yet on a shared machine even CPU seconds move: three runs here gave
-the same row 0.5-2 x apart, so read a row within about a factor of 2): per task, the nominal episode twice (the
-first also designs the controller: a DP solves, a TVLQR plans, a policy loads; each worker does that
-once per task), and `--per-part` cases of each of the other parts (the sweeps, the torque pulses, the
-lab set, the random starts, whose every case is a design of its own). A part's mean times its count
-of cases, summed, over `--workers`, is the estimate of a run with the oracles stored; the oracles'
-sample (`--oracles` of them, each solved in an empty cache) times their count gives the cold run's
-extra. A DP's own tables start from an empty cache too, as on a machine that never solved them.
-A controller whose nominal episode takes over SLOW_EPISODE (MPC: a minute) is timed on that episode
-alone, and every case is charged as one (`--per-part 0` does that for any). Each row's
-MJCYL_CACHE is a fresh temporary folder, so nothing of the user's is read.
+A whole scorecard is 1,424 distinct episodes and 888 oracles a backend, hours for the slowest
+controllers, so this plays a seeded sample in this one process, each case timed in CPU seconds (what
+a worker of `mjcyl score` spends on it; on a shared machine even those move: three runs here gave
+the same row 0.5-2 x apart, so read a row within about a factor of 2). Per task: the nominal
+episode twice (the first also designs the controller: a DP solves, a TVLQR plans, a policy loads;
+each worker does that once per task), and `--per-part` cases of each of the other parts (the
+sweeps, the torque pulses, the lab set, the random starts, whose every case is a design of its
+own). A part's mean times its count of cases, summed, over `--workers`, is the estimate of a run
+with the oracles stored; the oracles' sample (`--oracles` of them, each solved in an empty cache)
+times their count gives the cold run's extra. A DP's own tables start from an empty cache too, as
+on a machine that never solved them. A controller whose nominal episode takes over SLOW_EPISODE
+(MPC: a minute) is timed on its nominal episodes alone, and every case is charged as one
+(`--per-part 0` does that for any). Each row's MJCYL_CACHE is a fresh temporary folder, so nothing
+of the user's is read.
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ def estimate(row: dict, workers: int) -> dict:
     per_part = {part: float(np.mean(row["episodes"].get(part) or [fallback])) for part in row["counts"]}
     cpu = sum(row["counts"][part] * per_part[part] for part in per_part)
     cpu += sum(row["designs"]) * workers  # each worker designs each task's controller once
-    return {"episodes": sum(row["counts"].values()), "per_part": per_part, "cpu_s": cpu, "wall_min": cpu / workers / 60}
+    return {"episodes": sum(row["counts"].values()), "cpu_s": cpu, "wall_min": cpu / workers / 60}
 
 
 def table(results: dict, oracles: dict, workers: int, tasks: tuple[str, ...], command: str) -> str:
