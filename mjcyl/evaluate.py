@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcyl.control.base import Controller, Design
-from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
+from mjcyl.control.estimator import for_sensor
 from mjcyl.control.factory import build, native_action_type, resolve
 from mjcyl.control.shipped import TRAINED, policies_folder
 from mjcyl.controller_names import label
@@ -120,15 +120,9 @@ def designed(
     native = "continuous" if controller == "dp" and levels != 3 else native_action_type(controller)
     env = EllipticCylinderEnv(action_type=action_type or native, **env_kwargs)
     policy_controller = build(factory, Design.of(env))
-    estimator = None
-    if angle_only and policy_controller.reads_rate:
-        sigma = sensor_noise[0] if sensor_noise and sensor_noise[0] > 0 else 1e-4
-        estimator = KalmanEstimator(env.plant, sigma)
-    if estimator is not None or predict:
-        policy_controller = Estimated(
-            policy_controller, torque_of(env.plant, env.action_type), env.plant, estimator, latency if predict else 0
-        )
-    return env, policy_controller
+    sigma_theta = sensor_noise[0] if sensor_noise else 0.0
+    carry = latency if predict else 0
+    return env, for_sensor(policy_controller, env.plant, env.action_type, angle_only, sigma_theta, carry)
 
 
 def as_printed(result: dict) -> dict:

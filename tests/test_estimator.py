@@ -55,3 +55,15 @@ def test_a_predictor_gives_the_shipped_dqn_its_hold_back_under_latency(backend):
     assert late["settling_time"] is None and late["error_band"] > 0.1
     assert predicted["settling_time"] is not None and predicted["error_band"] < 0.02
     assert predicted["ise"] == pytest.approx(nominal["ise"], rel=0.01)
+
+
+@pytest.mark.slow
+def test_the_predictor_takes_the_filters_speed_for_a_policy_that_reads_no_rate():
+    """The bench policy differences its readings and reads no θ̇, but carrying a late angle to now needs
+    one: on the angle alone the predictor takes it from the filter. Three steps late on h2v's upright,
+    the policy alone stays outside the band; carried to now, it settles and holds."""
+    sensor = {"task": "h2v", "backend": "analytic", "latency": 3, "angle_only": True, "sensor_noise": (SIGMA, 0.0)}
+    late, _ = evaluate("bench", **sensor, progress=False)
+    predicted, _ = evaluate("bench", **sensor, predict=True, progress=False)
+    assert late["error_band"] > 0.02  # measured: 25.7 mrad
+    assert predicted["settling_time"] is not None and predicted["settling_time"] < 3 and predicted["error_band"] < 0.02

@@ -138,6 +138,20 @@ class Estimated(Controller):
         return action
 
 
+def for_sensor(
+    controller: Controller, plant: Plant, action_type: str, angle_only: bool, sigma_theta: float, carry: int
+) -> Controller:
+    """`controller` fed as its sensor needs: the Kalman filter of `plant` gives an angle-only sensor's θ̇
+    to a controller that reads it, and to the predictor, which needs it to carry a reading `carry` control
+    steps to now (0: none). The controller itself where it needs neither."""
+    estimator = None
+    if angle_only and (controller.reads_rate or carry):
+        estimator = KalmanEstimator(plant, sigma_theta if sigma_theta > 0 else 1e-4)
+    if estimator is None and not carry:
+        return controller
+    return Estimated(controller, torque_of(plant, action_type), plant, estimator, carry)
+
+
 def torque_of(plant: Plant, action_type: str):
     """The torque [N m] an action of the env asks for at the (estimated) angle θ."""
     if action_type == "discrete":

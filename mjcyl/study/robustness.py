@@ -79,7 +79,7 @@ def run_case(case: Case) -> dict:
     """Play the case's episode and score it (runs in a worker: imports here)."""
     from mjcyl.control import Controller, DPController
     from mjcyl.control.dp import cached_solve
-    from mjcyl.control.estimator import Estimated, KalmanEstimator, torque_of
+    from mjcyl.control.estimator import for_sensor
     from mjcyl.control.factory import native_action_type
     from mjcyl.env import EllipticCylinderEnv
     from mjcyl.rollout import rollout
@@ -131,12 +131,8 @@ def run_case(case: Case) -> dict:
                 failed=f"at its design: {error}",
             )  # charged as standing at the start throughout (mjcyl.metrics)
         else:
-            estimator = None
-            if case.angle_only and controller.reads_rate:  # the nominal model's filter gives it θ̇
-                estimator = KalmanEstimator(NOMINAL, case.sigma_theta or 1e-4)
-            if estimator is not None or (case.predict and case.latency):
-                latency = case.latency if case.predict else 0
-                controller = Estimated(controller, torque_of(NOMINAL, action_type), NOMINAL, estimator, latency)
+            carry = case.latency if case.predict else 0  # the nominal model's filter and predictor
+            controller = for_sensor(controller, NOMINAL, action_type, case.angle_only, case.sigma_theta, carry)
             sensor = sensed(env, (case.sigma_theta, case.sigma_omega), case.latency)
             if case.angle_only:
                 sensor = AngleOnly(sensor)
