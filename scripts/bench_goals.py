@@ -11,8 +11,9 @@ other controllers reuse the oracles): per task and backend, the lab set and a fr
 the lab's noise), latency 0-4 on the nominal cylinder without and with the lab's noise (and then on
 the angle alone), and the
 nominal episode with a perfect sensor against the 21-level DP's; once per backend, the random-target
-set (success, ISE over each triple's oracle, broken contacts). `--write` puts the table in a file,
-with the command that made it.
+set (success, ISE over each triple's oracle, broken contacts). Then where each set's failures are:
+settled late, held near the target but outside the band, or lost, and on which cylinders. `--write`
+puts the tables in a file, with the command that made it.
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mjcyl.lab import FRESH_LAB, NOMINAL, SUCCESS_BY
+from mjcyl.metrics import SETTLE_BAND
+
 TASKS = ("v2v", "h2v", "h2h", "v2h")
 BACKENDS = ("analytic", "mujoco")
 # issue 31's goals
@@ -32,17 +36,18 @@ TARGET_SUCCESS, TARGET_MEDIAN = 0.98, 1.25
 VARIATION_SHARE, STEP_STD = 0.1, 0.05  # x the robust DQN's torque variation; std(Δτ)/τ_max
 NOMINAL_DP21 = 1.05  # x the 21-level DP's ISE, nominal cylinder and perfect sensor
 LATENCIES = {axis: (0, 1, 2, 3, 4) for axis in ("latency", "latency_noisy", "latency_angle")}
+LOST = 0.1  # rad: a failure whose last 5 s strayed further from the target lost it (fell, or never came)
 
 
 def measure(args: argparse.Namespace) -> dict:
     from mjcyl.evaluate import evaluate
-    from mjcyl.lab import FRESH_LAB, LAB
+    from mjcyl.lab import LAB
     from mjcyl.study.robustness import robustness
 
     common = {"executor": "local", "workers": args.workers, "progress": True}
     rows: dict = {"controller": args.controller, "policy": args.policy, "tasks": {}, "targets": {}}
 
-    def play(controller: str, policy: str | None, task: str, backend: str, lab_set, sweeps: dict, targets: int = 0):
+    def play(controller, policy, task, backend, lab_set, sweeps: dict, targets: int = 0, predict: bool = False):
         """mjcyl robustness on the task and backend: the lab set's first --lab-size, and `sweeps`."""
         return robustness(
             controller,
@@ -54,6 +59,7 @@ def measure(args: argparse.Namespace) -> dict:
             lab_size=args.lab_size,
             sweeps=sweeps,
             targets=targets,
+            predict=predict,
             **common,
         )
 
@@ -61,17 +67,17 @@ def measure(args: argparse.Namespace) -> dict:
         for i, task in enumerate(args.tasks):
             # the random triples carry their own starts and targets: played once, with the first task
             targets = args.targets if i == 0 else 0
-            lab = play(args.controller, args.policy, task, backend, LAB, LATENCIES, targets)
+            lab = play(args.controller, args.policy, task, backend, LAB, LATENCIES, targets, args.predict)
             dp21 = evaluate("dp", task=task, backend=backend, levels=21, progress=False)[0]["ise"]
             nominal = next(r for r in lab["sweeps"] if r["axis"] == "latency" and r["value"] == 0)
             held = {
                 axis: [r["value"] for r in lab["sweeps"] if r["axis"] == axis and not r["success"]]
                 for axis in LATENCIES
             }
-            row = {"lab": None, "fresh": None, "variation_share": None, "step_std": None}  # --lab-size 0
+            row: dict = {"lab": None, "fresh": None, "variation_share": None, "step_std": None, "failures": {}}
             if args.lab_size:
-                fresh = play(args.controller, args.policy, task, backend, FRESH_LAB, {})
-                dqn = play("dqn", "robust", task, backend, LAB, {})
+                fresh = play(args.controller, args.policy, task, backend, FRESH_LAB, {}, predict=args.predict)
+                dqn = play("dqn", "robust", task, backend, LAB, {})  # the yardstick, as shipped
                 variation = [c["torque_variation"] for c in lab["lab_set"]["cases"]]
                 dqn_variation = [c["torque_variation"] for c in dqn["lab_set"]["cases"]]
                 row = {
@@ -79,11 +85,20 @@ def measure(args: argparse.Namespace) -> dict:
                     "fresh": _set(fresh["lab_set"]),
                     "variation_share": float(np.median(np.array(variation) / np.array(dqn_variation))),
                     "step_std": lab["lab_set"]["torque_step_std_median"],
+                    "failures": {
+                        "lab": _failures(lab["lab_set"]["cases"]),
+                        "fresh": _failures(fresh["lab_set"]["cases"]),
+                    },
                 }
             rows["tasks"][f"{task} {backend}"] = {**row, "latency_fails": held, "nominal_dp21": nominal["ise"] / dp21}
             if "targets" in lab:
                 t = lab["targets"]
-                rows["targets"][backend] = {**_set(t), "broke": t["broke"], "oracle_broke": t["oracle_broke"]}
+                rows["targets"][backend] = {
+                    **_set(t),
+                    "broke": t["broke"],
+                    "oracle_broke": t["oracle_broke"],
+                    "failures": _failures(t["cases"]),
+                }
     return rows
 
 
@@ -94,6 +109,26 @@ def _set(s: dict) -> dict:
         "median": s["ise_ratio_median"],
         "p90": s["ise_ratio_p90"],
     }
+
+
+def _failures(cases: list[dict]) -> dict:
+    """A set's failures by kind: in the band over the last 5 s, but settled after SUCCESS_BY ("late");
+    within LOST of the target over the last 5 s ("off"); or further, or the contact broken ("lost").
+    Each kind's cylinders' a - b [m] (how far from round they are), and the late ones' settling times [s]."""
+    from analytic.plant import Plant
+
+    kinds: dict = {"late": [], "off": [], "lost": [], "late_settling": []}
+    for case in cases:
+        if case["success"]:
+            continue
+        whole = case["broke"] is None and case["failed"] is None
+        kind = "lost" if not whole or case["error_band"] > LOST else "off"
+        if whole and case["error_band"] <= SETTLE_BAND:
+            kind = "late"
+            kinds["late_settling"].append(case["settling_time"])
+        plant = Plant(**case["cylinder"])
+        kinds[kind].append(plant.a - plant.b)
+    return {"n": len(cases), **kinds}
 
 
 def table(rows: dict) -> str:
@@ -138,13 +173,54 @@ def table(rows: dict) -> str:
         f"std(Δτ)/τ_max ≤ {STEP_STD}; every latency holds; nominal ISE ≤ {NOMINAL_DP21} × the 21-level DP's. "
         "✗: missed."
     )
-    return "\n".join(lines) + "\n" + goals
+    return "\n".join(lines) + "\n" + goals + failure_table(rows)
+
+
+def failure_table(rows: dict) -> str:
+    """Where each set's failures are, by kind, with the a - b of their cylinders."""
+
+    def kinds(f: dict | None) -> str:
+        if not f:
+            return "–"
+
+        def span(values: list[float], scale: float, unit: str) -> str:
+            low, high = f"{scale * min(values):.1f}", f"{scale * max(values):.1f}"
+            return f"{low}{'' if low == high else '–' + high} {unit}"
+
+        parts = []
+        for kind in ("late", "off", "lost"):
+            if not f[kind]:
+                parts.append("0")
+                continue
+            late = f"; {span(f['late_settling'], 1, 's')}" if kind == "late" else ""
+            parts.append(f"{len(f[kind])} ({span(f[kind], 1e3, 'mm')}{late})")
+        return " · ".join(parts)
+
+    lines = [
+        "\n\n| task, backend | lab set failures: late · off · lost (a − b of their cylinders; when the late settled) "
+        "| fresh draw |",
+        "|---|---|---|",
+    ]
+    for name, r in rows["tasks"].items():
+        lines.append(f"| {name} | {kinds(r['failures'].get('lab'))} | {kinds(r['failures'].get('fresh'))} |")
+    for backend, t in rows["targets"].items():
+        lines.append(f"| random targets, {backend} | {kinds(t['failures'])} | |")
+    mm = {name: f"{1e3 * low:g}–{1e3 * high:g} mm" for name, low, high in FRESH_LAB.ranges}
+    return "\n".join(lines) + (
+        f"\n\nLate: within the band ({SETTLE_BAND} rad) over the last 5 s, but settled after {SUCCESS_BY:g} s. Off: "
+        f"within {LOST} rad of the target over the last 5 s, outside the band. Lost: further, or the contact broke. "
+        f"a − b is how far from round the cylinder is: the lab set's a {mm['a']} on b {1e3 * NOMINAL.b:g} mm; the "
+        f"fresh draw's and the random targets' b {mm['b']}."
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--controller", required=True)
     parser.add_argument("--policy")
+    parser.add_argument(
+        "--predict", action="store_true", help="carry late readings to now (mjcyl robustness --predict)"
+    )
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     parser.add_argument("--backends", nargs="+", default=list(BACKENDS), choices=BACKENDS)
     parser.add_argument("--lab-size", type=int, default=100)

@@ -93,7 +93,7 @@ def test_a_bare_robustness_says_its_cost_and_what_each_case_is(tmp_path, monkeyp
     assert "oracle, lab cylinder 0" in labels and not labels & {case.key for case in cases}  # no hash
 
 
-STORED = {"success": True, "ise": 1.0, "settling_time": 0.5}  # what a robustness case's record needs
+STORED = {"success": True, "ise": 1.0, "settling_time": 0.5, "error_band": 0.01}  # a robustness case's record
 
 
 def test_an_interrupted_robustness_run_records_what_ran_and_its_bar_names_the_cases(tmp_path, monkeypatch, capsys):

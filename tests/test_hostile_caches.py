@@ -249,7 +249,14 @@ def test_a_good_stored_cell_is_done_and_read_as_stored(tmp_path, stored):
 
 def test_a_robustness_case_is_checked_as_a_case(tmp_path):
     case = Case("su", "h2v", "analytic", plant=(("mass", 0.025),), latency=1)
-    record = {"key": case.key, "cell": case.to_dict(), "success": True, "ise": 1.5, "settling_time": 0.7}
+    record = {
+        "key": case.key,
+        "cell": case.to_dict(),
+        "success": True,
+        "ise": 1.5,
+        "settling_time": 0.7,
+        "error_band": 0.01,
+    }
     path = store_cell(tmp_path, {**record, "torque_variation": 3.0, "trajectories": {}})
     with warnings.catch_warnings():
         warnings.simplefilter("error")

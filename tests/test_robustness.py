@@ -11,6 +11,7 @@ from mjcyl.cli import main
 from mjcyl.control import Quantized, SwingUpLQR
 from mjcyl.env import EllipticCylinderEnv
 from mjcyl.lab import BENCH_RANGES, FRESH_LAB, LAB, NOMINAL, TARGETS
+from mjcyl.metrics import SETTLE_BAND
 from mjcyl.rollout import rollout
 from mjcyl.study.cases import Case
 from mjcyl.study.cells import load_runs
@@ -133,6 +134,7 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
             "success",
             "ise",
             "settling_time",
+            "error_band",
             "torque_variation",
             "torque_step_std",
             "oracle_ise",
@@ -142,6 +144,7 @@ def test_cli_robustness_json_summary_and_a_rerun_that_skips(tmp_path, capsys):
         }
         assert row["failed"] is None and row["broke"] is None and row["oracle_broke"] is None
         assert row["oracle_ise"] < row["ise"] and row["torque_variation"] > 0 and 0 < row["torque_step_std"] < 2
+        assert row["error_band"] <= SETTLE_BAND or not row["success"]  # a success holds the band to the end
     lab = summary["lab_set"]
     assert lab["n"] == 1 and 0.0 <= lab["success_rate"] <= 1.0 and lab["ise_ratio_median"] > 1.0
     (case,) = lab["cases"]  # per cylinder: its values and its episode's scores

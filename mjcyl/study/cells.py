@@ -42,7 +42,8 @@ EVALUATION_FIELDS = {
     "steps": (int,),
 }
 TRAINING_FIELDS = {"config": (str,), "best": (dict, type(None)), "criterion": (dict, type(None)), "curve": (dict,)}
-CASE_FIELDS = {"success": (bool,), "ise": NUMBER, "settling_time": MAYBE_NUMBER}  # mjcyl.study.robustness's cases
+# mjcyl.study.robustness's cases
+CASE_FIELDS = {"success": (bool,), "ise": NUMBER, "settling_time": MAYBE_NUMBER, "error_band": NUMBER}
 # a case's whole metrics (mjcyl.metrics), in the cases stored since the scorecard came
 METRIC_FIELDS: dict[str, tuple[type, ...]] = {
     name: MAYBE_NUMBER if name == "settling_time" else NUMBER for name in METRIC_NAMES

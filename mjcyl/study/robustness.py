@@ -346,6 +346,7 @@ def robustness(
             "success": r["success"],
             "ise": r["ise"],
             "settling_time": r["settling_time"],
+            "error_band": r["error_band"],  # max |e| over the last 5 s: how near a failure came
             "torque_variation": r.get("torque_variation"),  # None in cases stored before it was measured
             "torque_step_std": r.get("metrics", {}).get("torque_step_std"),  # std(Δτ)/τ_max, RealAIGym's smoothness
             "failed": r.get("failed"),  # why the controller failed the episode, where it did
