@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -44,10 +45,19 @@ def test_the_grids():
         Cell("lqr", "h2v", 0.02, 0.034)
 
 
+@pytest.fixture(scope="module")
+def su_cells(tmp_path_factory):
+    """SU_V2H and SU_V2V run once on the local pool's 2 workers: their folder, and what run_cells said."""
+    out = tmp_path_factory.mktemp("su-cells")
+    return out, run_cells([SU_V2H, SU_V2V], out, workers=2, progress=False)
+
+
 @pytest.mark.slow
-def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path):
+def test_resume_skips_stored_cells_and_redoes_missing_ones(tmp_path, su_cells):
     cells = [SU_V2H, SU_V2V]
-    assert run_cells(cells, tmp_path, workers=2, progress=False) == {"run": 2, "skipped": 0, "failed": []}
+    stored, counts = su_cells
+    assert counts == {"run": 2, "skipped": 0, "failed": []}
+    shutil.copytree(stored / "cells", tmp_path / "cells")  # that run's cells, here to be changed
     first = cell_path(tmp_path, SU_V2V).stat().st_mtime_ns
     assert run_cells(cells, tmp_path, workers=2, progress=False)["skipped"] == 2
     cell_path(tmp_path, SU_V2H).unlink()
@@ -108,14 +118,13 @@ def _processes_with(variable: str) -> list[int]:
 
 
 @pytest.mark.slow
-def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path):
+def test_the_ray_executor_gives_what_the_local_pool_gives(tmp_path, su_cells):
     pytest.importorskip("ray", reason="Ray is in the test extra; without it this executor cannot be tested")
     cells = [SU_V2H, SU_V2V]
-    run_cells(cells, tmp_path / "local", workers=2, progress=False)
-    counts = run_cells(cells, tmp_path / "ray", executor="ray", workers=2, progress=False)
+    counts = run_cells(cells, tmp_path, executor="ray", workers=2, progress=False)
     assert counts == {"run": 2, "skipped": 0, "failed": []}
     for cell in cells:
-        here, there = (load_cell(cell_path(tmp_path / d, cell))["evaluations"] for d in ("local", "ray"))
+        here, there = (load_cell(cell_path(d, cell))["evaluations"] for d in (su_cells[0], tmp_path))
         for evaluations in (here, there):  # the ms a step took are the machine's, not the controller's numbers
             for backend in evaluations.values():
                 del backend["act_ms"]
