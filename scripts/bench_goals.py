@@ -113,7 +113,8 @@ def _set(s: dict) -> dict:
 
 def _failures(cases: list[dict]) -> dict:
     """A set's failures by kind: in the band over the last 5 s, but settled after SUCCESS_BY ("late");
-    within LOST of the target over the last 5 s ("off"); or further, or the contact broken ("lost").
+    within LOST of the target over the last 5 s ("off"); or further, the contact broken or the controller
+    failed ("lost").
     Each kind's cylinders' a - b [m] (how far from round they are), and the late ones' settling times [s]."""
     from analytic.plant import Plant
 
@@ -121,11 +122,13 @@ def _failures(cases: list[dict]) -> dict:
     for case in cases:
         if case["success"]:
             continue
-        whole = case["broke"] is None and case["failed"] is None
-        kind = "lost" if not whole or case["error_band"] > LOST else "off"
-        if whole and case["error_band"] <= SETTLE_BAND:
+        if case["broke"] is not None or case["failed"] is not None or case["error_band"] > LOST:
+            kind = "lost"
+        elif case["error_band"] <= SETTLE_BAND and case["settling_time"] is not None:
             kind = "late"
             kinds["late_settling"].append(case["settling_time"])
+        else:
+            kind = "off"
         plant = Plant(**case["cylinder"])
         kinds[kind].append(plant.a - plant.b)
     return {"n": len(cases), **kinds}
@@ -208,9 +211,9 @@ def failure_table(rows: dict) -> str:
     mm = {name: f"{1e3 * low:g}–{1e3 * high:g} mm" for name, low, high in FRESH_LAB.ranges}
     return "\n".join(lines) + (
         f"\n\nLate: within the band ({SETTLE_BAND} rad) over the last 5 s, but settled after {SUCCESS_BY:g} s. Off: "
-        f"within {LOST} rad of the target over the last 5 s, outside the band. Lost: further, or the contact broke. "
-        f"a − b is how far from round the cylinder is: the lab set's a {mm['a']} on b {1e3 * NOMINAL.b:g} mm; the "
-        f"fresh draw's and the random targets' b {mm['b']}."
+        f"within {LOST} rad of the target over the last 5 s, outside the band. Lost: further, the contact broke or "
+        f"the controller failed. a − b is how far from round the cylinder is: the lab set's a {mm['a']} on b "
+        f"{1e3 * NOMINAL.b:g} mm; the fresh draw's and the random targets' b {mm['b']}."
     )
 
 
