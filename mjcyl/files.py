@@ -1,5 +1,6 @@
 """Files: output locations checked before the work, writes that a kill never leaves half done, JSON
-of numpy values, mjcyl's cache folder, and signatures on the files a run writes for itself."""
+of numpy values, mjcyl's cache folder (each entry made by one process at a time), and signatures on
+the files a run writes for itself."""
 
 from __future__ import annotations
 
@@ -18,6 +19,11 @@ from pathlib import Path
 from typing import IO
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # Windows: no flock; processes that want the same cache entry each make it
+    fcntl = None  # type: ignore[assignment]  # the module or None: each use checks first
 
 
 class OutputError(ValueError):
@@ -104,6 +110,29 @@ def replacing(path: Path) -> Iterator[Path]:
     except BaseException:
         temp.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def made_once(path: Path) -> Iterator[None]:
+    """Held while this process makes `path` (a cache entry): another process that wants the same one
+    waits here, then finds it made, so the study's workers (or a test run's) solve a table once, not
+    once each. A flock on a hidden file beside it, removed after. Only the work is saved by it, never
+    the result: the maker writes atomically, and whoever gets in checks `path` again; where no lock
+    can be had (no flock, a folder it cannot write), each makes its own."""
+    lock = path.with_name(f".{path.name}.lock")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        descriptor = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
+    except OSError:
+        descriptor = None
+    try:
+        if descriptor is not None and fcntl is not None:
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+        yield
+    finally:
+        if descriptor is not None:
+            lock.unlink(missing_ok=True)  # one who waited on it may now race a newcomer: both check `path`
+            os.close(descriptor)
 
 
 def json_default(value):

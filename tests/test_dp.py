@@ -1,5 +1,10 @@
 """DP: the grid operators, optimality against SU, convergence under refinement, the cache."""
 
+import concurrent.futures
+import functools
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -10,14 +15,20 @@ from mjcyl.rollout import rollout
 SMALL = (201, 101)  # coarse but enough to beat SU everywhere; the default grid is tested in scripts/
 
 
+@functools.cache
+def ideal(task: str, shape: tuple[int, int]) -> dp.DPSolution:
+    """The ideal plant's optimum for `task` on a `shape` grid, solved once for this file (the MuJoCo
+    env's plant is the same value, so its tests play the same table)."""
+    env = EllipticCylinderEnv(task=task, backend="analytic")
+    grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, shape)
+    return dp.solve(env.plant, env.theta_ref, grid, progress=False)
+
+
 @pytest.fixture(scope="module")
 def h2v():
-    env = EllipticCylinderEnv(task="h2v", backend="analytic")
-    solutions = {}
-    for shape in (SMALL, (401, 201)):
-        grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, shape)
-        solutions[shape] = dp.solve(env.plant, env.theta_ref, grid, progress=False)
-    return env, solutions
+    return EllipticCylinderEnv(task="h2v", backend="analytic"), {
+        shape: ideal("h2v", shape) for shape in (SMALL, (401, 201))
+    }
 
 
 def test_transition_rows_are_bilinear_weights_of_the_exact_map():
@@ -48,8 +59,8 @@ def test_dp_refinement_changes_the_closed_loop_ise_little(h2v):
 @pytest.mark.slow
 def test_dp_beats_su_on_the_same_three_actions(task, backend):
     env = EllipticCylinderEnv(task=task, backend=backend)
-    grid = dp.default_grid(env.plant, env.theta0, env.theta_ref, SMALL)
-    optimum = rollout(env, dp.DPController(dp.solve(env.plant, env.theta_ref, grid, progress=False)))
+    assert env.plant == EllipticCylinderEnv(task=task, backend="analytic").plant
+    optimum = rollout(env, dp.DPController(ideal(task, SMALL)))
     su = rollout(env, Quantized(SwingUpLQR(env.plant, env.theta_ref), env.tau_max))
     m_dp, m_su = optimum.metrics(), su.metrics()
     assert m_dp["settling_time"] is not None
@@ -71,6 +82,26 @@ def test_cache_stores_once_and_keys_on_the_parameters(tmp_path, monkeypatch):
     assert len(list((tmp_path / "dp").glob("*.npz"))) == 2
 
 
+def test_a_table_asked_for_twice_at_once_is_solved_once(tmp_path, monkeypatch):
+    """Two askers at once (two threads here: a flock holds between any two opens of the file, so this is
+    what two of a study's workers see): one solves, the other waits and reads its table; no lock is left."""
+    env = EllipticCylinderEnv(task="v2h", backend="analytic")
+    solve, solved = dp.solve, []
+
+    def slow_solve(*args, **kwargs):
+        solved.append(threading.get_ident())
+        time.sleep(0.5)  # long enough for the other to arrive while this one solves
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(dp, "solve", slow_solve)
+    ask = functools.partial(dp.cached_solve, env.plant, env.theta0, env.theta_ref, (21, 11), progress=False)
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        first, second = pool.map(lambda _: ask(directory=tmp_path), range(2))
+    assert len(solved) == 1
+    np.testing.assert_array_equal(first.q, second.q)
+    assert [path.suffix for path in (tmp_path / "dp").iterdir()] == [".npz"]
+
+
 @pytest.mark.slow
 def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
     """With lag the actuator's torque is a third grid axis; the controller follows it from its own
@@ -83,10 +114,8 @@ def test_dp_under_lag_follows_the_actuator_and_beats_a_lag_blind_dp():
     controller = dp.DPController(aware, env.plant)
     traj = rollout(env, controller)
     assert controller.applied == pytest.approx(traj.info[-1]["tau_applied"], abs=1e-15)
-    blind_plant = env.plant.replace(actuator_lag=0.0)
-    blind = dp.solve(
-        blind_plant, env.theta_ref, dp.default_grid(blind_plant, env.theta0, env.theta_ref, SMALL), progress=False
-    )
+    assert env.plant.replace(actuator_lag=0.0) == EllipticCylinderEnv(task="h2v", backend="analytic").plant
+    blind = ideal("h2v", SMALL)
     m_aware, m_blind = traj.metrics(), rollout(env, dp.DPController(blind)).metrics()
     assert m_aware["ise"] < 0.97 * m_blind["ise"] and m_aware["settling_time"] <= m_blind["settling_time"]
 

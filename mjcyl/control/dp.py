@@ -43,7 +43,7 @@ import scipy.sparse
 
 from analytic import Plant
 from mjcyl.control.base import Controller, Reading, full_state
-from mjcyl.files import cache_dir, no_constant, read_npz, write_atomic
+from mjcyl.files import cache_dir, made_once, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
@@ -285,9 +285,9 @@ def cached_solve(
     levels: int = len(ACTIONS),
 ) -> DPSolution:
     """The solution from the cache if there and whole, else solved and stored (atomically); a table
-    there that is not this request's (see _read_table) is solved again, with a warning naming it."""
+    there that is not this request's (see _read_table) is solved again, with a warning naming it.
+    Processes that ask for the same table at once: one solves it, the others wait and read it."""
     grid = default_grid(plant, theta0, theta_ref, shape)
-    torques = torque_levels(levels)
     key = {
         "version": CACHE_VERSION,
         "plant": plant.to_dict(),
@@ -301,17 +301,32 @@ def cached_solve(
         key["levels"] = levels  # only then: the three actions' tables keep their names
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     path = (directory or cache_dir()) / "dp" / f"dp-{digest}.npz"
-    if path.is_file():
-        try:
-            q, meta = _read_table(path, key, table_shape(grid, levels))
-            return DPSolution(q, grid, theta_ref, meta["sweeps"], meta["changed"], meta["seconds"], torques)
-        except ValueError as error:
-            why = f"DP cache {str(path)!r} is not this table ({error}): solved again and stored over it"
-            warnings.warn(why, stacklevel=2)
-    solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)
-    record = json.dumps({**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds})
-    write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=np.array(record)))
+    solution = _stored(path, key, grid, levels, warn=True)  # without the lock: a cache it cannot write is read
+    if solution is None:
+        with made_once(path):
+            solution = _stored(path, key, grid, levels, warn=False)  # solved by another while this one waited
+            if solution is None:
+                solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)
+                record = {**key, "sweeps": solution.sweeps, "changed": solution.changed, "seconds": solution.seconds}
+                meta = np.array(json.dumps(record))
+                write_atomic(path, lambda f: np.savez_compressed(f, q=solution.q, meta=meta))
     return solution
+
+
+def _stored(path: Path, key: dict, grid: Grid, levels: int, warn: bool) -> DPSolution | None:
+    """The table at `path` if it is there and is this request's; else None, and (`warn`) a warning
+    naming a table there that is not (see _read_table)."""
+    if not path.is_file():
+        return None
+    try:
+        q, meta = _read_table(path, key, table_shape(grid, levels))
+    except ValueError as error:
+        if warn:
+            why = f"DP cache {str(path)!r} is not this table ({error}): solved again and stored over it"
+            warnings.warn(why, stacklevel=3)
+        return None
+    torques = torque_levels(levels)
+    return DPSolution(q, grid, key["theta_ref"], meta["sweeps"], meta["changed"], meta["seconds"], torques)
 
 
 def table_shape(grid: Grid, levels: int) -> tuple[int, ...]:
