@@ -1,6 +1,7 @@
 """The MJX vector env (mjcyl.vec_mjx) against the C engine's (mjcyl.vec_mujoco), on the CPU: the same model,
 the same actions, each step's state, contact labels and reward beside the C engine's."""
 
+import importlib.util
 import math
 import sys
 
@@ -12,7 +13,10 @@ from mjcyl.vec_env import Starts
 from mjcyl.vec_mujoco import MujocoVectorEnv
 from mjcyl.vectors import vector_env
 
-pytest.importorskip("mujoco.mjx", reason="the MJX backend is optional: pip install 'mjcyl[gpu]'")
+# found, not imported: JAX takes seconds to import, and only the worker that runs this file should pay them
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("mujoco.mjx") is None, reason="the MJX backend is optional: pip install 'mjcyl[gpu]'"
+)
 
 N = 6
 
@@ -23,6 +27,7 @@ def pair():
     return vector_env(N, "h2v", backend="mjx"), MujocoVectorEnv(N, "h2v", threads=1)
 
 
+@pytest.mark.slow
 def test_a_bang_bang_episode_follows_the_c_engine_within_1e_6_rad(pair):
     """Two envs bang-bang (full torque 30 steps each way, three times), four at random, 90 steps from
     h2v's start: every step's θ within 1e-6 rad of the C engine's (measured: 7e-13), the same labels."""
@@ -43,6 +48,7 @@ def test_a_bang_bang_episode_follows_the_c_engine_within_1e_6_rad(pair):
     assert worst <= 1e-6, worst
 
 
+@pytest.mark.slow
 def test_hops_and_slips_start_within_a_control_step_of_the_c_engines(pair):
     """Started 0.3 rad before the top with up to 1.5 x the hop speed's energy, full torque on: one env
     lifts off at once, three slip later (at steps 27-33); each episode ends (its label, its step) within one
