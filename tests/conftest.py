@@ -1,14 +1,26 @@
-"""What every test shares: one DP cache for the whole run, and the CLI called in this process."""
+"""What every test shares: one DP cache for the whole run, the CLI called in this process, and the
+order the files are handed out in."""
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import subprocess
 from pathlib import Path
 
 import pytest
+
+DURATIONS = Path(__file__).with_name("durations.json")  # each file's seconds: python scripts/suite_durations.py
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The longest files first, by their measured seconds: xdist hands whole files out in this order
+    (pyproject.toml: --dist loadfile --no-loadscope-reorder), so the last ones are short and the
+    workers end together. A long file handed out last ran alone for its whole length."""
+    seconds = json.loads(DURATIONS.read_text()) if DURATIONS.is_file() else {}
+    items.sort(key=lambda item: -seconds.get(item.nodeid.split("::")[0], 0.0))  # stable: a file keeps its order
 
 
 @pytest.fixture(scope="session", autouse=True)
