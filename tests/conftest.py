@@ -34,6 +34,7 @@ def shared_dp_cache(tmp_path_factory: pytest.TempPathFactory, worker_id: str) ->
     cache = root / "mjcyl-cache"
     cache.mkdir(exist_ok=True)
     os.environ["MJCYL_CACHE"] = str(cache)
+    os.environ["SB3_LOGDIR"] = str(root / "sb3-logs")  # the tests that call SB3's learn(): its folder, not /tmp's
     return cache
 
 
