@@ -45,6 +45,19 @@ def test_the_mpc_refuses_a_field_and_discrete_actions():
         make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="discrete"))
 
 
+def test_tvlqr_tries_longer_plans_where_ipopt_finds_none_and_names_them(monkeypatch):
+    """Where IPOPT finds no plan that ends at rest in 2 s (some of h2h's random starts), 3 s and then
+    4 s are tried; where none of them has one, one line names the three."""
+    import mjcyl.control.tvlqr as tvlqr
+
+    asked: list[int] = []
+    monkeypatch.setattr(tvlqr, "_plan", lambda design, x0, n: asked.append(n))  # None: no plan found
+    env = EllipticCylinderEnv(task="h2h", backend="analytic", action_type="continuous")
+    with pytest.raises(RuntimeError, match=r"to 3\.14159 rad at rest in 2 s or 3 or 4 s$"):
+        TVLQR(Design.of(env))
+    assert asked == [200, 300, 400]  # control steps of 10 ms
+
+
 @pytest.fixture(scope="module")
 def v2h_tvlqr() -> tuple[EllipticCylinderEnv, TVLQR]:
     """The TVLQR for v2h from a start rolling away from the target at 1.5 rad/s, and its env: its plan

@@ -1,10 +1,11 @@
 """Trajectory optimization, then a time-varying LQR to track it, then the LQR at the target.
 
 When built, the controller solves the MPC's program (mjcyl.control.mpc: the ISE, the torque bound,
-the hop and slip limits) once, from the task's start (at rest or moving) over PLAN seconds, ending at the target
-at rest: the nominal swing-up (x*_k, u*_k). Along it the step map is linearized,
-δx_{k+1} = A_k δx_k + B_k δu_k, and the Riccati recursion run backwards from the target's
-infinite-horizon cost-to-go S_N (the LQR of mjcyl.control.lqr on the same Q and R):
+the hop and slip limits) once, from the task's start (at rest or moving) over PLAN seconds (or
+longer, where IPOPT finds no plan in PLAN), ending at the target at rest: the nominal swing-up
+(x*_k, u*_k). Along it the step map is linearized, δx_{k+1} = A_k δx_k + B_k δu_k, and the Riccati
+recursion run backwards from the target's infinite-horizon cost-to-go S_N (the LQR of
+mjcyl.control.lqr on the same Q and R):
 
     K_k = (R + B_kᵀ S_{k+1} B_k)⁻¹ B_kᵀ S_{k+1} A_k,   S_k = Q + A_kᵀ S_{k+1} (A_k − B_k K_k).
 
@@ -23,6 +24,9 @@ from mjcyl.control.mpc import W_OMEGA, W_THETA, program, solve, step_map
 from mjcyl.control.swingup import LQR_Q, LQR_R_TAU_MAX
 
 PLAN = 2.0  # s: the swing-up with room to arrive at rest (h2h's takes 1.2 s)
+# where IPOPT finds no plan that ends at rest in PLAN, these multiples of it are tried in turn. Measured
+# on the scorecard's 20 random starts of h2h (docs/leaderboard.md): 6 held with PLAN alone, 18 with these
+LONGER = (1.5, 2.0)
 
 
 class TVLQR(Controller):
@@ -31,31 +35,23 @@ class TVLQR(Controller):
     action_type = "continuous"
 
     def __init__(self, design: Design, plan_s: float = PLAN, torque_weight: float = LQR_R_TAU_MAX) -> None:
-        """torque_weight: R in units of τ_max² (SU's by default); more is softer gains, less noise passed on."""
+        """plan_s: the plan's length, or LONGER times it where IPOPT finds no plan in it; torque_weight:
+        R in units of τ_max² (SU's by default); more is softer gains, less noise passed on."""
         import casadi as ca
 
-        self.design, n = design, max(1, round(plan_s / design.dt))
-        ref, tau_max = design.task.theta_ref, design.tau_max
+        self.design, ref, tau_max = design, design.task.theta_ref, design.tau_max
         x0 = np.array([design.task.theta0, design.task.omega0])
-        # The program is not convex: IPOPT is started twice, from the straight line to the target and
-        # from the plan of the MPC's soft-ended program (solved from standing still), and the plan of
-        # least ISE that ends at the target at rest is kept.
-        opti, X, U, start, cost = program(design, n)
-        opti.minimize(cost + design.dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2))
-        soft = solve(opti, X, U, start, x0, np.tile(x0[:, None], (1, n + 1)), np.zeros(n))
-        opti, X, U, start, cost = program(design, n)
-        opti.subject_to(X[:, n] == ca.vertcat(ref, 0.0))
-        opti.minimize(cost)
-        plans = []
-        for guess in ((np.linspace(x0, [ref, 0.0], n + 1).T, np.zeros(n)), soft):
-            plan = solve(opti, X, U, start, x0, *guess)
-            if opti.stats()["success"]:
-                plans.append(plan)
-        if not plans:
+        for factor in (1.0, *LONGER):
+            plan = _plan(design, x0, max(1, round(factor * plan_s / design.dt)))
+            if plan is not None:
+                break
+        else:
             raise RuntimeError(
-                f"TVLQR found no plan from {x0[0]:g} rad, {x0[1]:g} rad/s to {ref:g} rad at rest in {plan_s:g} s"
+                f"TVLQR found no plan from {x0[0]:g} rad, {x0[1]:g} rad/s to {ref:g} rad at rest in "
+                f"{plan_s:g} s or {' or '.join(f'{f * plan_s:g}' for f in LONGER)} s"
             )
-        self.x_plan, self.u_plan = min(plans, key=lambda p: float(np.sum((p[0][0] - ref) ** 2)))
+        self.x_plan, self.u_plan = plan
+        n = len(self.u_plan)
         advance = step_map(design)
         x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
         jacobians = ca.Function("AB", [x, u], [ca.jacobian(advance(x, u), x), ca.jacobian(advance(x, u), u)])
@@ -78,3 +74,24 @@ class TVLQR(Controller):
             tau = float(self.tau_eq - (self.K_ref @ (x - [self.design.task.theta_ref, 0.0]))[0])
         tau_max = self.design.tau_max
         return min(tau_max, max(-tau_max, tau))
+
+
+def _plan(design: Design, x0: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The plan of n steps from x0 that ends at the target at rest, of least ISE; None if IPOPT finds
+    none. The program is not convex: IPOPT is started twice, from the straight line to the target and
+    from the plan of the MPC's soft-ended program (solved from standing still)."""
+    import casadi as ca
+
+    ref = design.task.theta_ref
+    opti, X, U, start, cost = program(design, n)
+    opti.minimize(cost + design.dt * (W_THETA * (X[0, n] - ref) ** 2 + W_OMEGA * X[1, n] ** 2))
+    soft = solve(opti, X, U, start, x0, np.tile(x0[:, None], (1, n + 1)), np.zeros(n))
+    opti, X, U, start, cost = program(design, n)
+    opti.subject_to(X[:, n] == ca.vertcat(ref, 0.0))
+    opti.minimize(cost)
+    plans = []
+    for guess in ((np.linspace(x0, [ref, 0.0], n + 1).T, np.zeros(n)), soft):
+        plan = solve(opti, X, U, start, x0, *guess)
+        if opti.stats()["success"]:
+            plans.append(plan)
+    return min(plans, key=lambda p: float(np.sum((p[0][0] - ref) ** 2))) if plans else None
