@@ -119,20 +119,20 @@ def made_once(path: Path) -> Iterator[None]:
     once each. A flock on a hidden file beside it, removed after. Only the work is saved by it, never
     the result: the maker writes atomically, and whoever gets in checks `path` again; where no lock
     can be had (no flock, a folder it cannot write), each makes its own."""
-    lock = path.with_name(f".{path.name}.lock")
+    lock, descriptor = path.with_name(f".{path.name}.lock"), None
+    if fcntl is not None:
+        with contextlib.suppress(OSError):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            descriptor = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
+    if descriptor is None:
+        yield
+        return
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        descriptor = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
-    except OSError:
-        descriptor = None
-    try:
-        if descriptor is not None and fcntl is not None:
-            fcntl.flock(descriptor, fcntl.LOCK_EX)
+        fcntl.flock(descriptor, fcntl.LOCK_EX)
         yield
     finally:
-        if descriptor is not None:
-            lock.unlink(missing_ok=True)  # one who waited on it may now race a newcomer: both check `path`
-            os.close(descriptor)
+        lock.unlink(missing_ok=True)  # one who waited on it may now race a newcomer: both check `path`
+        os.close(descriptor)
 
 
 def json_default(value):
