@@ -1,5 +1,5 @@
 """Files: output locations checked before the work, writes that a kill never leaves half done, JSON
-of numpy values, mjcyl's cache folder (each entry made by one process at a time), and signatures on
+of numpy values, locks that one process holds at a time, mjcyl's cache folder, and signatures on
 the files a run writes for itself."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 try:
     import fcntl
-except ImportError:  # Windows: no flock; processes that want the same cache entry each make it
+except ImportError:  # Windows: no flock; `locked` holds without one
     fcntl = None  # type: ignore[assignment]  # the module or None: each use checks first
 
 
@@ -113,26 +113,50 @@ def replacing(path: Path) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def made_once(path: Path) -> Iterator[None]:
-    """Held while this process makes `path` (a cache entry): another process that wants the same one
-    waits here, then finds it made, so the study's workers (or a test run's) solve a table once, not
-    once each. A flock on a hidden file beside it, removed after. Only the work is saved by it, never
-    the result: the maker writes atomically, and whoever gets in checks `path` again; where no lock
-    can be had (no flock, a folder it cannot write), each makes its own."""
+def locked(path: Path) -> Iterator[None]:
+    """Held by one process (or thread) at a time for `path`: an exclusive flock on the hidden file
+    .NAME.lock beside it, removed after. Whoever waited on a lock file its holder removed locks the
+    one now at that name instead, so two never hold it at once. Its users: a cache entry that one
+    process makes while the others wait and then read it (the DP's tables), and a log that several
+    processes read, change and write back (a study's runs.json). Where no lock can be had (no flock,
+    a folder it cannot write, a symlink at the lock's name) it is held without one: the writes stay
+    atomic, so a reader never sees half a file, but two writers of a log may lose one's entry."""
     lock, descriptor = path.with_name(f".{path.name}.lock"), None
-    if fcntl is not None:
-        with contextlib.suppress(OSError):
+    while fcntl is not None and descriptor is None:
+        try:
             path.parent.mkdir(parents=True, exist_ok=True)
             descriptor = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
+        except OSError:
+            break
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+        except OSError:  # a file system without locks (some network mounts)
+            os.close(descriptor)
+            descriptor = None
+            break
+        except BaseException:  # interrupted while it waited
+            os.close(descriptor)
+            raise
+        if not _still_at(descriptor, lock):  # its holder removed it while this one waited
+            os.close(descriptor)
+            descriptor = None
     if descriptor is None:
         yield
         return
     try:
-        fcntl.flock(descriptor, fcntl.LOCK_EX)
         yield
     finally:
-        lock.unlink(missing_ok=True)  # one who waited on it may now race a newcomer: both check `path`
+        lock.unlink(missing_ok=True)
         os.close(descriptor)
+
+
+def _still_at(descriptor: int, path: Path) -> bool:
+    """Whether the open file `descriptor` is the file at `path` now."""
+    try:
+        here, there = os.fstat(descriptor), os.stat(path, follow_symlinks=False)
+    except OSError:
+        return False
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 def json_default(value):

@@ -136,7 +136,9 @@ def test_divergence_truncates_and_says_so(backend):
         ({"backend": "bullet"}, "valid: \\['mujoco', 'analytic'\\]"),
         ({"reward": "dense"}, "valid: \\['basic', 'graded', 'ise', 'normalized'\\]"),
         ({"action_type": "box"}, "valid: \\['discrete', 'continuous'\\]"),
-        ({"render_mode": "ansi"}, "render_mode"),
+        pytest.param(  # gym.make warns of it first, then the env refuses it
+            {"render_mode": "ansi"}, "render_mode", marks=pytest.mark.filterwarnings("ignore:.*render_mode='ansi'")
+        ),
         ({"theta0": 1.0, "theta_ref": 1.0}, "differ"),
     ],
 )

@@ -4,6 +4,7 @@ is not a log is set aside, not lost; a killed study leaves no scratch behind and
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import os
 import re
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjcyl.study import Cell, load_cell, run_cells
+from mjcyl.study import Cell, cells, load_cell, run_cells
 from mjcyl.study.cases import Case
 from mjcyl.study.cells import RUNS_LOG, TRAJECTORY_FIELDS, cell_path, is_done, load_runs, record_run, store_cell
 from mjcyl.study.grid import BACKENDS
@@ -301,6 +302,28 @@ def test_a_bad_runs_log_is_read_as_none_and_kept_aside(tmp_path, text):
     with pytest.warns(UserWarning, match=r"kept as .*runs\.json\.bad\.1"):
         record_run(tmp_path, entry)
     assert (tmp_path / f"{RUNS_LOG}.bad").read_text() == text
+
+
+def test_drivers_that_record_at_once_keep_every_entry(tmp_path, monkeypatch):
+    """Two drivers in one folder each read runs.json, change it and write it back: they take turns
+    (files.locked), so neither writes over the other's entry. Each read here waits a little, so without
+    the turns most entries would be lost; four threads also make some wait on a lock file its holder
+    has just removed. No lock file is left."""
+    read = cells._read_runs
+
+    def slow_read(path):
+        runs = read(path)
+        time.sleep(0.002)
+        return runs
+
+    monkeypatch.setattr(cells, "_read_runs", slow_read)
+    base = {"started": "2026-01-01T00:00:00+00:00", "wall_s": 1.0, "executor": "local", "workers": 1}
+    base |= {"cells_run": 1, "skipped": 0, "failed": 0, "cpus": 2, "status": "running"}
+    ids = [f"{driver}-{k}" for driver in range(4) for k in range(10)]
+    with concurrent.futures.ThreadPoolExecutor(4) as pool:
+        list(pool.map(lambda run: record_run(tmp_path, base | {"id": run}), ids))
+    assert sorted(run["id"] for run in load_runs(tmp_path)) == sorted(ids)
+    assert sorted(path.name for path in tmp_path.iterdir()) == [RUNS_LOG]
 
 
 # -- a killed study ------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import torch
 from stable_baselines3 import DQN
 
 from mjcyl.control.base import Reading
-from mjcyl.control.trained import DQNController, load_policy
+from mjcyl.control.trained import INFERENCE_ONLY, DQNController, load_policy
 from mjcyl.training import train
 from mjcyl.training.config import ROBUST, get_config
 from mjcyl.vec_env import AnalyticVectorEnv
@@ -38,7 +38,7 @@ def test_a_robust_policy_is_read_as_plain_data_and_plays_its_last_action(tmp_pat
     train("h2v", config=config, timesteps=800, out=tmp_path, progress=False)
     plain = load_policy(tmp_path / "best.zip", "h2v", np.pi / 2)
     assert plain.previous_action
-    trusted = DQNController(DQN.load(tmp_path / "best.zip", device="cpu"), np.pi / 2)
+    trusted = DQNController(DQN.load(tmp_path / "best.zip", device="cpu", custom_objects=INFERENCE_ONLY), np.pi / 2)
     rng = np.random.default_rng(0)
     for theta, omega in rng.normal(size=(50, 2)):
         now = Reading(theta, omega, 0.0, np.pi / 2)

@@ -43,7 +43,7 @@ import scipy.sparse
 
 from analytic import Plant
 from mjcyl.control.base import Controller, Reading, full_state
-from mjcyl.files import cache_dir, made_once, no_constant, read_npz, write_atomic
+from mjcyl.files import cache_dir, locked, no_constant, read_npz, write_atomic
 from mjcyl.timing import ANALYTIC_SUBSTEPS, CONTROL_DT, EPISODE_STEPS
 
 HORIZON = EPISODE_STEPS  # control steps: the env's episode
@@ -303,7 +303,7 @@ def cached_solve(
     path = (directory or cache_dir()) / "dp" / f"dp-{digest}.npz"
     solution = _stored(path, key, grid, levels, warn=True)  # without the lock: a cache it cannot write is read
     if solution is None:
-        with made_once(path):
+        with locked(path):  # one process solves it, the others wait for it
             solution = _stored(path, key, grid, levels, warn=False)  # solved by another while this one waited
             if solution is None:
                 solution = solve(plant, theta_ref, grid, dt, substeps, horizon, progress, levels)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcyl.files import json_default, no_constant, read_npz, write_atomic
+from mjcyl.files import json_default, locked, no_constant, read_npz, write_atomic
 from mjcyl.metrics import METRIC_NAMES
 from mjcyl.study.cases import Case  # the robustness study stores its cases here too
 from mjcyl.study.grid import BACKENDS, Cell
@@ -272,19 +272,20 @@ def record_run(out: Path, entry: dict) -> None:
     stored, so a killed one leaves its entry ("running" until the next run finds it dead). A file
     there that is not such a log is renamed aside (runs.json.bad), never lost."""
     path = Path(out) / RUNS_LOG
-    try:
-        runs = _read_runs(path)
-    except ValueError as error:
-        aside = _aside(path)
-        os.replace(path, aside)
-        warnings.warn(f"{str(path)!r} is not a log of runs ({error}): kept as {str(aside)!r}", stacklevel=2)
-        runs = []
-    ids = [run.get("id") for run in runs]
-    if entry["id"] in ids:
-        runs[ids.index(entry["id"])] = dict(entry)
-    else:
-        runs.append(dict(entry))
-    write_atomic(path, lambda f: f.write(json.dumps(runs, indent=1).encode()))
+    with locked(path):  # drivers in one folder take turns, or one's entry may be lost
+        try:
+            runs = _read_runs(path)
+        except ValueError as error:
+            aside = _aside(path)
+            os.replace(path, aside)
+            warnings.warn(f"{str(path)!r} is not a log of runs ({error}): kept as {str(aside)!r}", stacklevel=2)
+            runs = []
+        ids = [run.get("id") for run in runs]
+        if entry["id"] in ids:
+            runs[ids.index(entry["id"])] = dict(entry)
+        else:
+            runs.append(dict(entry))
+        write_atomic(path, lambda f: f.write(json.dumps(runs, indent=1).encode()))
 
 
 def mark_interrupted(out: Path, alive: Callable[[object], bool]) -> None:
@@ -292,15 +293,16 @@ def mark_interrupted(out: Path, alive: Callable[[object], bool]) -> None:
     their driver died without a word (SIGKILL, a power cut). Wall time and cells are as of its last
     stored cell."""
     path = Path(out) / RUNS_LOG
-    try:
-        runs = _read_runs(path)
-    except ValueError:
-        return  # record_run keeps it aside, with a warning
-    dead = [run for run in runs if run.get("status") == "running" and not alive(run.get("id"))]
-    for run in dead:
-        run["status"] = "interrupted"
-    if dead:
-        write_atomic(path, lambda f: f.write(json.dumps(runs, indent=1).encode()))
+    with locked(path):  # as record_run
+        try:
+            runs = _read_runs(path)
+        except ValueError:
+            return  # record_run keeps it aside, with a warning
+        dead = [run for run in runs if run.get("status") == "running" and not alive(run.get("id"))]
+        for run in dead:
+            run["status"] = "interrupted"
+        if dead:
+            write_atomic(path, lambda f: f.write(json.dumps(runs, indent=1).encode()))
 
 
 def load_runs(out: Path) -> list[dict]:
