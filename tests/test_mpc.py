@@ -45,17 +45,37 @@ def test_the_mpc_refuses_a_field_and_discrete_actions():
         make_controller("mpc", EllipticCylinderEnv(task="h2v", action_type="discrete"))
 
 
-def test_tvlqr_tries_longer_plans_where_ipopt_finds_none_and_names_them(monkeypatch):
+def test_tvlqr_tries_longer_plans_then_sus_swing_up_where_ipopt_finds_none_and_names_them(monkeypatch):
     """Where IPOPT finds no plan that ends at rest in 2 s (some of h2h's random starts), 3 s and then
-    4 s are tried; where none of them has one, one line names the three."""
+    4 s are tried, and only then the three again from SU's swing-up; where none of them has one, one
+    line names the three and IPOPT's starts."""
     import mjcyl.control.tvlqr as tvlqr
 
-    asked: list[int] = []
-    monkeypatch.setattr(tvlqr, "_plan", lambda design, x0, n: asked.append(n))  # None: no plan found
+    asked: list[tuple[int, bool]] = []
+    monkeypatch.setattr(tvlqr, "_plan", lambda design, x0, n, from_su: asked.append((n, from_su)))  # None: no plan
     env = EllipticCylinderEnv(task="h2h", backend="analytic", action_type="continuous")
-    with pytest.raises(RuntimeError, match=r"to 3\.14159 rad at rest in 2 s or 3 or 4 s$"):
+    with pytest.raises(RuntimeError, match=r"to 3\.14159 rad at rest in 2 s or 3 or 4 s, .* and SU's swing-up$"):
         TVLQR(Design.of(env))
-    assert asked == [200, 300, 400]  # control steps of 10 ms
+    assert asked == [(200, False), (300, False), (400, False), (200, True), (300, True), (400, True)]  # steps of 10 ms
+
+
+@pytest.mark.slow
+def test_sus_swing_up_gives_ipopt_a_plan_where_the_line_and_the_soft_plan_give_none(monkeypatch):
+    """From 0.325 rad, one of h2h's random starts (mjcyl score), IPOPT finds no plan in 2, 3 or 4 s
+    from either of its first two starts (measured: 64 s of tries); from SU's swing-up (which settles
+    there by 1.51 s) it finds a 2 s one, and the TVLQR along it settles by 1.2 s on a hold within
+    1 mrad."""
+    import mjcyl.control.tvlqr as tvlqr
+
+    env = EllipticCylinderEnv(task="h2h", backend="analytic", action_type="continuous", theta0=0.325)
+    design, plan = Design.of(env), tvlqr._plan
+    # only the tries from SU's swing-up: the others find none from here, and take a minute
+    monkeypatch.setattr(tvlqr, "_plan", lambda design, x0, n, from_su: plan(design, x0, n, True) if from_su else None)
+    controller = TVLQR(design)
+    assert len(controller.u_plan) == 200 and np.allclose(controller.x_plan[:, -1], [np.pi, 0.0], atol=1e-6)
+    assert np.all(np.abs(controller.u_plan) <= env.tau_max + 1e-8)  # IPOPT relaxes bounds by 1e-8
+    metrics = rollout(env, controller).metrics()
+    assert metrics["settling_time"] <= 1.2 and metrics["error_band"] <= 1e-3, metrics
 
 
 @pytest.fixture(scope="module")
